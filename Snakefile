@@ -1,0 +1,21 @@
+# orbsfm: ORB-SfMLearner from raw KITTI (or the embedded synthetic world) to tables.
+#   snakemake --cores all                              # synthetic default
+#   snakemake --cores all --configfile config/kitti.yaml
+from snakemake.utils import min_version
+
+min_version("9.0")
+
+
+configfile: "config/config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/synth.smk"
+include: "workflow/rules/prepare.smk"
+
+
+rule all:
+    input:
+        prepared_stores(),
+        "prepared/kitti_raw/manifest.json",
+    default_target: True

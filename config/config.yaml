@@ -1,0 +1,51 @@
+# orbsfm embedded default: a synthetic world the pipeline renders itself, in the
+# native KITTI-raw, KITTI odometry and Virtual KITTI 2 layouts, small enough for
+# `make demo` to finish in minutes on 2 CPU cores. The same rules read real
+# downloads: see config/kitti.yaml. Validated against
+# workflow/schemas/config.schema.yaml.
+
+# Where the synthetic trees are written. Present only in synthetic configs; the
+# dataset roots below then point into it.
+synthetic:
+  root: data/synthetic
+  seed: 0
+  native_size: [1242, 375]        # KITTI's rectified size (width, height)
+  kitti_raw:
+    date: "2011_09_26"
+    # 0002 is one of the 28 Eigen test drives: rendered like a download, and
+    # left out of training by the split, as on real KITTI.
+    drives: ["0001", "0002", "0005", "0011", "0014"]
+    frames: 40
+  kitti_odometry:
+    sequences: ["00", "01"]
+    frames: 40
+  vkitti2:
+    scenes: ["01", "20"]
+    conditions: [clone, fog, morning, overcast]
+    frames: 40
+
+datasets:
+  kitti_raw:
+    root: data/synthetic/kitti_raw
+    drives: auto                  # auto = every drive found under root (or listed by `synthetic`)
+    cameras: ["02", "03"]
+    test_scenes: config/splits/eigen_test_scenes.txt
+    static_frames: null           # a list like SfMLearner's static_frames.txt, or null for the OXTS rule
+    min_speed_mps: 1.0            # OXTS rule: drop frames travelled at less than this speed
+    val_fraction: 0.1
+    split_seed: 8964
+    odometry_mapping: config/splits/odometry_to_raw.yaml
+  kitti_odometry:
+    root: data/synthetic/kitti_odometry
+    sequences: ["00", "01"]
+    camera: 2
+  vkitti2:
+    root: data/synthetic/vkitti2
+    scenes: ["01", "20"]
+    conditions: [clone, fog, morning]
+    camera: 0
+
+prepare:
+  width: 416
+  height: 128
+  interpolation: area

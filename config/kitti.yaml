@@ -1,0 +1,39 @@
+# The paper's settings on real downloads. Replace the three roots with your
+# folders (see README, "Real KITTI"), then:
+#   snakemake --cores all --configfile config/kitti.yaml
+# Validated against workflow/schemas/config.schema.yaml: a root that does not
+# exist stops the run before any job starts, naming the key and the path.
+
+datasets:
+  kitti_raw:
+    # Unzipped KITTI-raw "synced+rectified" drives and the per-date calibration:
+    #   {root}/2011_09_26/calib_cam_to_cam.txt ...
+    #   {root}/2011_09_26/2011_09_26_drive_0001_sync/image_02/data/*.png
+    root: /path/to/kitti_raw
+    drives: auto
+    cameras: ["02", "03"]
+    test_scenes: config/splits/eigen_test_scenes.txt
+    static_frames: null
+    min_speed_mps: 1.0
+    val_fraction: 0.1
+    split_seed: 8964
+    odometry_mapping: config/splits/odometry_to_raw.yaml
+  kitti_odometry:
+    # data_odometry_color.zip + data_odometry_calib.zip + data_odometry_poses.zip:
+    #   {root}/sequences/00/image_2/000000.png, {root}/sequences/00/calib.txt,
+    #   {root}/sequences/00/times.txt, {root}/poses/00.txt
+    root: /path/to/kitti_odometry
+    sequences: ["00", "01", "02", "03", "04", "05", "06", "07", "08", "09", "10"]
+    camera: 2
+  vkitti2:
+    # vkitti_2.0.3_rgb.tar, vkitti_2.0.3_depth.tar, vkitti_2.0.3_textgt.tar:
+    #   {root}/Scene01/clone/frames/rgb/Camera_0/rgb_00000.jpg, {root}/Scene01/clone/extrinsic.txt
+    root: /path/to/vkitti2
+    scenes: ["01", "20"]
+    conditions: [clone, fog, morning]
+    camera: 0
+
+prepare:
+  width: 832
+  height: 256
+  interpolation: area

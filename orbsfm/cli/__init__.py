@@ -1,0 +1,1 @@
+"""The ``orbsfm`` command line: the only thing the Snakemake rules call."""

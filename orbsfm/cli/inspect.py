@@ -1,0 +1,31 @@
+"""``orbsfm info`` and ``orbsfm check-config``: look before running."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.command == "check-config":
+        from orbsfm.config import load_yaml, validate_config
+
+        validate_config(load_yaml(args.config), source=args.config)
+        print(f"{args.config}: valid")
+        return 0
+    return _info(args)
+
+
+def _info(args: argparse.Namespace) -> int:
+    from orbsfm.io.store import open_prepared
+
+    for s in args.stores:
+        p = open_prepared(s)
+        a = p.attrs
+        print(json.dumps({"store": str(Path(s)), "dataset": a["dataset"], "sequence": a["sequence"],
+                          "frames": len(p), "frames_total": a["frames_total"], "size": a["size"],
+                          "original_size": a["original_size"], "has_poses": a["has_poses"],
+                          "K": p.K.round(4).tolist(), "created": a["provenance"]["created_utc"],
+                          "git_commit": a["provenance"]["git_commit"]}))
+    return 0

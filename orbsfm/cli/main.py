@@ -1,0 +1,127 @@
+"""``orbsfm`` entry point. Parsing only; each stage's module is imported when
+its command runs, so ``orbsfm --help`` stays instant."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+from typing import Sequence
+
+
+def size_arg(text: str) -> tuple[int, int]:
+    """``832x256`` -> (832, 256)."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"size must look like 832x256, got {text!r}") from None
+    if w <= 0 or h <= 0:
+        raise argparse.ArgumentTypeError(f"size must be positive, got {text!r}")
+    return w, h
+
+
+def _synth(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("synth", help="render the synthetic world in a native dataset layout")
+    layouts = p.add_subparsers(dest="layout", required=True)
+
+    c = layouts.add_parser("kitti-raw-calib", help="per-date KITTI-raw calibration files")
+    c.add_argument("--out", required=True, help="the {root}/{date} folder")
+    c.add_argument("--size", type=size_arg, default=(1242, 375))
+
+    d = layouts.add_parser("kitti-raw-drive", help="one {date}_drive_NNNN_sync folder")
+    d.add_argument("--out", required=True, help="the drive folder to write")
+    d.add_argument("--cameras", type=int, nargs="+", default=[2, 3])
+
+    o = layouts.add_parser("kitti-odometry", help="sequences/NN and poses/NN.txt")
+    o.add_argument("--root", required=True)
+    o.add_argument("--sequence", required=True)
+    o.add_argument("--camera", type=int, default=2)
+
+    v = layouts.add_parser("vkitti2", help="one SceneNN folder under several conditions")
+    v.add_argument("--out", required=True, help="the SceneNN folder to write")
+    v.add_argument("--conditions", nargs="+", required=True)
+
+    a = layouts.add_parser("all", help="everything a config's `synthetic` section asks for")
+    a.add_argument("--config", required=True)
+    for q in (d, o, v):
+        q.add_argument("--seed", type=int, required=True, help="world and route seed")
+        q.add_argument("--frames", type=int, required=True)
+        q.add_argument("--size", type=size_arg, default=(1242, 375))
+    p.set_defaults(module="orbsfm.cli.synth")
+
+
+def _prepare(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("prepare", help="native sequence -> prepared/{dataset}/{sequence}.zarr")
+    kinds = p.add_subparsers(dest="dataset", required=True)
+    r = kinds.add_parser("kitti-raw", help="one drive and camera")
+    r.add_argument("--root", required=True)
+    r.add_argument("--drive", required=True, help="e.g. 2011_09_26_drive_0001")
+    r.add_argument("--camera", required=True, help="02 or 03")
+    rule = r.add_mutually_exclusive_group(required=True)
+    rule.add_argument("--min-speed", type=float, help="OXTS speed rule threshold, m/s")
+    rule.add_argument("--static-frames", help="static-frame list (date drive frame)")
+    o = kinds.add_parser("kitti-odometry", help="one odometry sequence")
+    o.add_argument("--root", required=True)
+    o.add_argument("--sequence", required=True)
+    o.add_argument("--camera", type=int, default=2)
+    v = kinds.add_parser("vkitti2", help="one scene under one condition")
+    v.add_argument("--root", required=True)
+    v.add_argument("--scene", required=True, help="two digits, e.g. 01")
+    v.add_argument("--condition", required=True)
+    v.add_argument("--camera", type=int, default=0)
+    for q in (r, o, v):
+        q.add_argument("--size", type=size_arg, required=True, help="stored WIDTHxHEIGHT, e.g. 832x256")
+        q.add_argument("--interpolation", choices=["area", "linear", "cubic"], default="area")
+        q.add_argument("--out", required=True, help="the .zarr store to write")
+    p.set_defaults(module="orbsfm.cli.prepare")
+
+
+def _manifest(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("manifest", help="KITTI-raw train/val split by drive, as JSON")
+    p.add_argument("--stores", nargs="+", required=True, help="prepared KITTI-raw stores")
+    p.add_argument("--drives", nargs="+", required=True, help="every drive of the download, test drives included")
+    p.add_argument("--cameras", nargs="+", required=True)
+    p.add_argument("--test-scenes", required=True)
+    p.add_argument("--val-fraction", type=float, required=True)
+    p.add_argument("--seed", type=int, required=True)
+    p.add_argument("--mapping", required=True, help="odometry-to-raw mapping (YAML)")
+    p.add_argument("--out", required=True)
+    p.set_defaults(module="orbsfm.cli.prepare", command="manifest")
+
+
+def _info(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("info", help="summarise prepared stores")
+    p.add_argument("stores", nargs="+")
+    p.set_defaults(module="orbsfm.cli.inspect", command="info")
+    c = sub.add_parser("check-config", help="validate a config file against the workflow schema")
+    c.add_argument("config")
+    c.set_defaults(module="orbsfm.cli.inspect", command="check-config")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from orbsfm import __version__
+
+    parser = argparse.ArgumentParser(prog="orbsfm", description="ORB-SfMLearner pipeline stages (each Snakemake rule runs one).")
+    parser.add_argument("--version", action="version", version=f"orbsfm {__version__}")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for add in (_synth, _prepare, _manifest, _info):
+        add(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    from orbsfm.errors import OrbsfmError
+
+    try:
+        return int(importlib.import_module(args.module).run(args) or 0)
+    except OrbsfmError as e:
+        print(f"orbsfm {args.command}: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

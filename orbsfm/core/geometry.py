@@ -1,0 +1,134 @@
+"""Camera geometry shared by every stage.
+
+Convention: a pose ``T_wc`` is a 4x4 camera-to-world matrix (p_w = R p_c + t)
+in the KITTI/OpenCV camera frame (x right, y down, z forward); relative motion
+from frame t to t+1 is ``T_t1_t = inv(T_w_t1) @ T_w_t``, mapping points of
+camera t into camera t+1. Pixel (u, v) has its centre at integer coordinates.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def scale_intrinsics(K: np.ndarray, src_size: tuple[int, int], dst_size: tuple[int, int]) -> np.ndarray:
+    """Intrinsics of an image resized from ``src_size`` to ``dst_size``.
+
+    Args:
+        K: (3, 3) intrinsics of the source image.
+        src_size, dst_size: (width, height) in pixels.
+
+    Returns:
+        (3, 3) float64. Per axis s = dst/src; f' = f s and, because pixel
+        centres sit at integers and cv2.resize maps (u + 0.5) s - 0.5,
+        c' = (c + 0.5) s - 0.5.
+    """
+    K = np.asarray(K, dtype=np.float64)
+    if K.shape != (3, 3):
+        raise ValueError(f"K must have shape (3, 3), got {K.shape}")
+    sx = dst_size[0] / src_size[0]
+    sy = dst_size[1] / src_size[1]
+    out = K.copy()
+    out[0, 0] *= sx
+    out[0, 1] *= sx
+    out[1, 1] *= sy
+    out[0, 2] = (K[0, 2] + 0.5) * sx - 0.5
+    out[1, 2] = (K[1, 2] + 0.5) * sy - 0.5
+    return out
+
+
+def relative_pose(T_w_a: np.ndarray, T_w_b: np.ndarray) -> np.ndarray:
+    """(4, 4) transform mapping points of camera a into camera b."""
+    return np.linalg.inv(T_w_b) @ T_w_a
+
+
+def inverse_warp(
+    image_b: np.ndarray,
+    depth_a: np.ndarray,
+    T_b_a: np.ndarray,
+    K_a: np.ndarray,
+    K_b: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Synthesize view a by sampling image b (bilinear) at the reprojection of a's pixels.
+
+    Args:
+        image_b: (H, W, C) float image of camera b.
+        depth_a: (H, W) z-depth of camera a (inf or <= 0 where invalid).
+        T_b_a: (4, 4) maps camera-a points into camera b.
+        K_a, K_b: (3, 3) intrinsics (K_b defaults to K_a).
+
+    Returns:
+        warped (H, W, C), valid (H, W) bool (depth valid, in front of b and
+        inside b's image), projected z-depth in b (H, W).
+    """
+    import cv2
+
+    K_b = K_a if K_b is None else K_b
+    h, w = depth_a.shape
+    if image_b.shape[:2] != (h, w):
+        raise ValueError(f"image_b must be (H, W, C) with H, W = {h, w}; got {image_b.shape}")
+    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    rays = np.linalg.inv(K_a) @ np.stack([u.ravel(), v.ravel(), np.ones(u.size)])
+    d = depth_a.astype(np.float64).ravel()
+    finite = np.isfinite(d) & (d > 0)
+    pts = rays * np.where(finite, d, 1.0)
+    pts_b = T_b_a[:3, :3] @ pts + T_b_a[:3, 3:4]
+    z = pts_b[2]
+    proj = K_b @ pts_b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ub = proj[0] / z
+        vb = proj[1] / z
+    valid = finite & (z > 1e-6) & (ub >= 0) & (ub <= w - 1) & (vb >= 0) & (vb <= h - 1)
+    map_x = np.where(valid, ub, -1).reshape(h, w).astype(np.float32)
+    map_y = np.where(valid, vb, -1).reshape(h, w).astype(np.float32)
+    warped = cv2.remap(image_b.astype(np.float32), map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    if warped.ndim == 2:
+        warped = warped[..., None]
+    return warped, valid.reshape(h, w), np.where(valid, z, np.nan).reshape(h, w)
+
+
+def photometric_check(
+    image_a: np.ndarray,
+    depth_a: np.ndarray,
+    image_b: np.ndarray,
+    depth_b: np.ndarray,
+    T_b_a: np.ndarray,
+    K_a: np.ndarray,
+    K_b: np.ndarray | None = None,
+    occlusion_tol: float = 0.02,
+) -> tuple[float, float]:
+    """Mean absolute error of warping b into a over valid, unoccluded pixels.
+
+    Images are (H, W, 3) uint8 or float in 0..1; a pixel is occluded when the
+    depth it lands on in b differs from its projected depth by more than
+    ``occlusion_tol`` (relative). Sky (non-finite depth in a) is left out.
+
+    Returns:
+        (mean absolute error on a 0..1 scale, fraction of pixels used).
+    """
+    import cv2
+
+    def unit(img: np.ndarray) -> np.ndarray:
+        img = np.asarray(img)
+        return img.astype(np.float32) / 255.0 if img.dtype == np.uint8 else img.astype(np.float32)
+
+    warped, valid, z_b = inverse_warp(unit(image_b), depth_a, T_b_a, K_a, K_b)
+    # depth b seen where a's pixels land: nearest sample avoids blending across edges
+    h, w = depth_a.shape
+    K_b = K_a if K_b is None else K_b
+    u, v = np.meshgrid(np.arange(w), np.arange(h))
+    rays = np.linalg.inv(K_a) @ np.stack([u.ravel(), v.ravel(), np.ones(u.size)])
+    pts = rays * np.where(valid.ravel(), depth_a.ravel(), 1.0)
+    pb = K_b @ (T_b_a[:3, :3] @ pts + T_b_a[:3, 3:4])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mx = np.where(valid.ravel(), pb[0] / pb[2], -1).reshape(h, w).astype(np.float32)
+        my = np.where(valid.ravel(), pb[1] / pb[2], -1).reshape(h, w).astype(np.float32)
+    db = np.where(np.isfinite(depth_b), depth_b, 1e9).astype(np.float32)
+    d_land = cv2.remap(db, mx, my, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    with np.errstate(invalid="ignore"):
+        unoccluded = np.abs(d_land - z_b) <= occlusion_tol * z_b
+    mask = valid & unoccluded
+    if not mask.any():
+        return float("nan"), 0.0
+    err = np.abs(warped - unit(image_a))[mask].mean()
+    return float(err), float(mask.mean())

@@ -1,0 +1,25 @@
+"""The project's exceptions: one base class, messages that name the file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class OrbsfmError(Exception):
+    """Base class of every error orbsfm raises on purpose."""
+
+
+class InputError(OrbsfmError):
+    """An input file or folder is missing, unreadable or malformed.
+
+    The message always starts with the offending path, then what is wrong.
+    """
+
+    def __init__(self, path: str | Path, problem: str) -> None:
+        self.path = Path(path)
+        self.problem = problem
+        super().__init__(f"{path}: {problem}")
+
+
+class ConfigError(OrbsfmError):
+    """The configuration does not match the schema or names missing folders."""

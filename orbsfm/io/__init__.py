@@ -1,0 +1,1 @@
+"""Readers of the native dataset layouts, image decoding and the zarr stores."""

@@ -1,0 +1,139 @@
+"""Prepared per-sequence zarr stores: written atomically, opened once.
+
+Layout of ``prepared/{dataset}/{sequence}.zarr``:
+    rgb         uint8   (N, H, W, 3)  one chunk per frame
+    K           float64 (3, 3)        intrinsics at the stored size
+    poses       float64 (N, 4, 4)     camera-to-world, only when ground truth exists
+    frame_ids   int64   (N,)          original frame numbers (file stems)
+    timestamps  float64 (N,)          seconds from the sequence's first frame
+    attrs       dataset, sequence, size, original_size, provenance, complete
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+
+from orbsfm.errors import InputError
+
+FORMAT_VERSION = 1
+
+
+def _tmp_path(out: Path) -> Path:
+    return out.with_name(f".{out.name}.tmp-{os.getpid()}")
+
+
+@contextlib.contextmanager
+def atomic_directory(out: str | Path) -> Iterator[Path]:
+    """Yield a temporary sibling folder; rename it to ``out`` only on success.
+
+    On any exception the temporary folder is removed, so a crashed or killed
+    job never leaves something at ``out`` that looks complete.
+    """
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = _tmp_path(out)
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    try:
+        yield tmp
+        if out.exists():
+            shutil.rmtree(out)
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+class PreparedWriter:
+    """Fill one prepared store block by block (inside :func:`atomic_directory`)."""
+
+    def __init__(self, path: Path, n: int, size: tuple[int, int], block: int = 16) -> None:
+        import zarr
+
+        self.group = zarr.open_group(str(path), mode="w")
+        w, h = size
+        self.rgb = self.group.create_array("rgb", shape=(n, h, w, 3), dtype="uint8", chunks=(1, h, w, 3))
+        self.n = n
+        self.block = block
+        self._buf: list[np.ndarray] = []
+        self._next = 0
+
+    def append(self, frame: np.ndarray) -> None:
+        """frame: (H, W, 3) uint8 RGB."""
+        self._buf.append(frame)
+        if len(self._buf) == self.block:
+            self._flush()
+
+    def _flush(self) -> None:
+        if self._buf:
+            k = len(self._buf)
+            self.rgb[self._next : self._next + k] = np.stack(self._buf)
+            self._next += k
+            self._buf = []
+
+    def finish(self, *, K: np.ndarray, frame_ids: np.ndarray, timestamps: np.ndarray,
+               poses: np.ndarray | None, attrs: dict[str, Any]) -> None:
+        self._flush()
+        if self._next != self.n:
+            raise RuntimeError(f"wrote {self._next} of {self.n} frames")
+        g = self.group
+        g.create_array("K", data=np.asarray(K, dtype=np.float64))
+        g.create_array("frame_ids", data=np.asarray(frame_ids, dtype=np.int64))
+        g.create_array("timestamps", data=np.asarray(timestamps, dtype=np.float64))
+        if poses is not None:
+            g.create_array("poses", data=np.asarray(poses, dtype=np.float64), chunks=(len(poses), 4, 4))
+        g.attrs.update({**attrs, "format_version": FORMAT_VERSION})
+        g.attrs["complete"] = True  # written last: a store without it is never read
+
+
+@dataclass
+class PreparedSequence:
+    """An opened prepared store. ``rgb`` is the lazy zarr array (N, H, W, 3)."""
+
+    path: Path
+    rgb: Any
+    K: np.ndarray
+    frame_ids: np.ndarray
+    timestamps: np.ndarray
+    poses: np.ndarray | None
+    attrs: dict[str, Any]
+
+    def __len__(self) -> int:
+        return int(self.rgb.shape[0])
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """(width, height) of the stored frames."""
+        return int(self.rgb.shape[2]), int(self.rgb.shape[1])
+
+
+def open_prepared(path: str | Path) -> PreparedSequence:
+    """Open a prepared store; refuse one that is missing or was never completed."""
+    import zarr
+
+    path = Path(path)
+    if not path.is_dir():
+        raise InputError(path, "prepared store does not exist")
+    try:
+        g = zarr.open_group(str(path), mode="r")
+    except Exception as e:  # zarr raises several types for a broken store
+        raise InputError(path, f"not a zarr store ({e})") from None
+    attrs = dict(g.attrs)
+    if not attrs.get("complete"):
+        raise InputError(path, "prepared store is incomplete (its writer did not finish)")
+    return PreparedSequence(
+        path=path,
+        rgb=g["rgb"],
+        K=g["K"][:],
+        frame_ids=g["frame_ids"][:],
+        timestamps=g["timestamps"][:],
+        poses=g["poses"][:] if "poses" in g else None,
+        attrs=attrs,
+    )

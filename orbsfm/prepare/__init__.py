@@ -1,0 +1,1 @@
+"""The preparation stage: native trees -> prepared/{dataset}/{sequence}.zarr."""

@@ -1,0 +1,320 @@
+"""Write rendered sequences in the three native download layouts.
+
+- KITTI-raw: ``{date}/calib_*.txt`` and ``{date}/{date}_drive_NNNN_sync/``
+  with ``image_02``/``image_03`` PNGs, OXTS packets and timestamps, plus
+  ``proj_depth/groundtruth/image_0X`` (uint16, metres x 256, 0 = none) as in
+  KITTI's depth annotations.
+- KITTI odometry: ``sequences/NN/{image_2, calib.txt, times.txt}``,
+  ``poses/NN.txt``, plus ``sequences/NN/depth_2`` (synthetic only, same
+  encoding as proj_depth).
+- Virtual KITTI 2: ``SceneNN/{condition}/frames/{rgb,depth}/Camera_0``,
+  ``intrinsic.txt``, ``extrinsic.txt``.
+
+Every folder is written to a temporary sibling and renamed when complete.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from orbsfm.io.store import atomic_directory
+from orbsfm.synth import rig
+
+FPS = 10.0
+START_TIME = dt.datetime(2011, 9, 26, 13, 2, 25, tzinfo=dt.timezone.utc)
+LAT0, LON0, ALT0 = 49.011, 8.4165, 112.0  # Karlsruhe, as KITTI
+EARTH_RADIUS = 6378137.0
+OXTS_FORMAT = """lat:   latitude of the oxts-unit (deg)
+lon:   longitude of the oxts-unit (deg)
+alt:   altitude of the oxts-unit (m)
+roll:  roll angle (rad),    0 = level, positive = left side up,      range: -pi   .. +pi
+pitch: pitch angle (rad),   0 = level, positive = front down,        range: -pi/2 .. +pi/2
+yaw:   heading (rad),       0 = east,  positive = counter clockwise, range: -pi   .. +pi
+vn:    velocity towards north (m/s)
+ve:    velocity towards east (m/s)
+vf:    forward velocity, i.e. parallel to earth-surface (m/s)
+vl:    leftward velocity, i.e. parallel to earth-surface (m/s)
+vu:    upward velocity, i.e. perpendicular to earth-surface (m/s)
+ax:    acceleration in x, i.e. in direction of vehicle front (m/s^2)
+ay:    acceleration in y, i.e. in direction of vehicle left (m/s^2)
+az:    acceleration in z, i.e. in direction of vehicle top (m/s^2)
+af:    forward acceleration (m/s^2)
+al:    leftward acceleration (m/s^2)
+au:    upward acceleration (m/s^2)
+wx:    angular rate around x (rad/s)
+wy:    angular rate around y (rad/s)
+wz:    angular rate around z (rad/s)
+wf:    angular rate around forward axis (rad/s)
+wl:    angular rate around leftward axis (rad/s)
+wu:    angular rate around upward axis (rad/s)
+pos_accuracy:  position accuracy (north/east in m)
+vel_accuracy:  velocity accuracy (north/east in m/s)
+navstat:       navigation status
+numsats:       number of satellites tracked by primary GPS receiver
+posmode:       position mode of primary GPS receiver
+velmode:       velocity mode of primary GPS receiver
+orimode:       orientation mode of primary GPS receiver
+"""
+
+# vehicle frame (x right, y down, z forward) <- IMU frame (x forward, y left, z up)
+R_VEHICLE_IMU = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
+
+Progress = Callable[[int], None]
+
+
+def _noop(_: int) -> None:
+    pass
+
+
+@dataclass
+class Drive:
+    """A route through a world: what every layout writer renders from."""
+
+    world: object
+    vehicle_to_world: np.ndarray  # (N, 4, 4)
+    speed: np.ndarray  # (N,) m/s
+    times: np.ndarray  # (N,) s
+
+
+def make_drive(seed: int, frames: int, *, stops: bool = True) -> Drive:
+    from orbsfm.synth.world import make_route, make_world
+
+    world = make_world(seed)
+    traj = make_route(world, seed, frames, fps=FPS, stops=stops)
+    return Drive(world, traj.vehicle_to_world(), np.asarray(traj.speed), np.asarray(traj.times))
+
+
+def _render(drive: Drive, T_wc: np.ndarray, size: tuple[int, int], condition: str = "clone"):
+    from orbsfm.synth.render import render, shade
+
+    r = render(drive.world, rig.intrinsics(size), T_wc, size[0], size[1])
+    return r, shade(r, condition)
+
+
+def _write_png(path: Path, rgb: np.ndarray) -> None:
+    import cv2
+
+    if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
+        raise OSError(f"{path}: could not write image")
+
+
+def _write_depth_png(path: Path, depth: np.ndarray, scale: float, sky: int) -> None:
+    import cv2
+
+    d = np.where(np.isfinite(depth), np.round(depth * scale), sky)
+    cv2.imwrite(str(path), np.clip(d, 0, 65535).astype(np.uint16))
+
+
+def _fmt(values: Sequence[float]) -> str:
+    return " ".join(f"{v:.6e}" for v in values)
+
+
+def _timestamp_lines(times: np.ndarray) -> str:
+    lines = []
+    for t in times:
+        whole = int(np.floor(t))
+        nanos = int(round((t - whole) * 1e9))
+        stamp = START_TIME + dt.timedelta(seconds=whole)
+        lines.append(f"{stamp:%Y-%m-%d %H:%M:%S}.{nanos:09d}")
+    return "\n".join(lines) + "\n"
+
+
+# --------------------------------------------------------------------- KITTI-raw
+
+def write_kitti_raw_calib(date_dir: Path, size: tuple[int, int] = rig.NATIVE_SIZE) -> None:
+    """The three per-date calibration files, in KITTI's text format."""
+    date_dir.mkdir(parents=True, exist_ok=True)
+    lines = ["calib_time: 01-Jan-2026 00:00:00", "corner_dist: 9.950000e-02"]
+    K = rig.intrinsics(size)
+    for cam in range(4):
+        c = f"{cam:02d}"
+        lines += [
+            f"S_{c}: {_fmt(size)}",
+            f"K_{c}: {_fmt(K.ravel())}",
+            f"D_{c}: {_fmt([0, 0, 0, 0, 0])}",
+            f"R_{c}: {_fmt(np.eye(3).ravel())}",
+            f"T_{c}: {_fmt([-rig.CAMERA_X_OFFSET[cam], 0, 0])}",
+            f"S_rect_{c}: {_fmt(size)}",
+            f"R_rect_{c}: {_fmt((rig.R_RECT_00 if cam == 0 else np.eye(3)).ravel())}",
+            f"P_rect_{c}: {_fmt(rig.projection(size, cam).ravel())}",
+        ]
+    (date_dir / "calib_cam_to_cam.txt").write_text("\n".join(lines) + "\n")
+    Tv = rig.T_CAM0UNRECT_VELO
+    (date_dir / "calib_velo_to_cam.txt").write_text(
+        "calib_time: 01-Jan-2026 00:00:00\n"
+        f"R: {_fmt(Tv[:3, :3].ravel())}\nT: {_fmt(Tv[:3, 3])}\n"
+        "delta_f: 0.000000e+00 0.000000e+00\ndelta_c: 0.000000e+00 0.000000e+00\n")
+    Ti = rig.T_VELO_IMU
+    (date_dir / "calib_imu_to_velo.txt").write_text(
+        f"calib_time: 01-Jan-2026 00:00:00\nR: {_fmt(Ti[:3, :3].ravel())}\nT: {_fmt(Ti[:3, 3])}\n")
+
+
+def _euler_zyx(R: np.ndarray) -> tuple[float, float, float]:
+    """(roll, pitch, yaw) with R = Rz(yaw) Ry(pitch) Rx(roll), as OXTS defines them."""
+    yaw = np.arctan2(R[1, 0], R[0, 0])
+    pitch = -np.arcsin(np.clip(R[2, 0], -1, 1))
+    roll = np.arctan2(R[2, 1], R[2, 2])
+    return float(roll), float(pitch), float(yaw)
+
+
+def imu_poses_world(drive: Drive) -> np.ndarray:
+    """(N, 4, 4) IMU-to-world in the renderer's world frame."""
+    T_vi = rig.rigid(R_VEHICLE_IMU, np.array([0.0, -rig.imu_height(), 0.0]))
+    return drive.vehicle_to_world @ T_vi
+
+
+def oxts_packets(drive: Drive) -> np.ndarray:
+    """(N, 30) OXTS packets whose pykitti poses are the drive's IMU poses.
+
+    pykitti: t = (s lon pi r / 180, s r log(tan((90 + lat) pi / 360)), alt) with
+    s = cos(lat of the first packet); R = Rz(yaw) Ry(pitch) Rx(roll). We invert
+    that Mercator projection around (LAT0, LON0).
+    """
+    T = imu_poses_world(drive)
+    M = rig.M_ENU_WORLD
+    scale = np.cos(np.radians(LAT0))
+    tx0 = scale * LON0 * np.pi * EARTH_RADIUS / 180.0
+    ty0 = scale * EARTH_RADIUS * np.log(np.tan((90.0 + LAT0) * np.pi / 360.0))
+    p_enu = (M @ (T[:, :3, 3] - T[0, :3, 3]).T).T
+    lon = (tx0 + p_enu[:, 0]) * 180.0 / (scale * np.pi * EARTH_RADIUS)
+    lat = np.degrees(2.0 * np.arctan(np.exp((ty0 + p_enu[:, 1]) / (scale * EARTH_RADIUS)))) - 90.0
+    alt = ALT0 + rig.imu_height() + p_enu[:, 2]
+    angles = np.array([_euler_zyx(M @ R) for R in T[:, :3, :3]])
+    yaw = np.unwrap(angles[:, 2])
+    dt_ = 1.0 / FPS
+    speed = drive.speed
+    yaw_rate = np.gradient(yaw, dt_) if len(yaw) > 1 else np.zeros_like(yaw)
+    accel = np.gradient(speed, dt_) if len(speed) > 1 else np.zeros_like(speed)
+    n = len(T)
+    out = np.zeros((n, 30))
+    out[:, 0], out[:, 1], out[:, 2] = lat, lon, alt
+    out[:, 3:6] = angles
+    out[:, 6] = speed * np.sin(yaw)  # vn
+    out[:, 7] = speed * np.cos(yaw)  # ve
+    out[:, 8] = speed  # vf
+    out[:, 11] = out[:, 14] = accel  # ax, af
+    out[:, 12] = out[:, 15] = speed * yaw_rate  # ay, al (centripetal)
+    out[:, 13] = out[:, 16] = 9.81  # az, au include gravity
+    out[:, 19] = out[:, 22] = yaw_rate  # wz, wu
+    out[:, 23], out[:, 24] = 0.02, 0.01
+    out[:, 25:30] = (4, 11, 6, 6, 6)
+    return out
+
+
+def _oxts_line(p: np.ndarray) -> str:
+    head = " ".join(repr(float(v)) for v in p[:25])
+    return head + " " + " ".join(str(int(v)) for v in p[25:]) + "\n"
+
+
+def camera_poses_kitti_raw(drive: Drive, camera: int) -> np.ndarray:
+    """(N, 4, 4) rectified camera N to world: T_w_imu @ inv(T_camN_imu)."""
+    return imu_poses_world(drive) @ np.linalg.inv(rig.T_cam_imu(camera))
+
+
+def write_kitti_raw_drive(drive_dir: Path, drive: Drive, size: tuple[int, int] = rig.NATIVE_SIZE,
+                          cameras: Sequence[int] = (2, 3), progress: Progress = _noop) -> None:
+    """One ``{date}_drive_NNNN_sync`` folder (written atomically)."""
+    n = len(drive.times)
+    stamps = _timestamp_lines(drive.times)
+    with atomic_directory(drive_dir) as tmp:
+        oxts_dir = tmp / "oxts" / "data"
+        oxts_dir.mkdir(parents=True)
+        for i, p in enumerate(oxts_packets(drive)):
+            (oxts_dir / f"{i:010d}.txt").write_text(_oxts_line(p))
+        (tmp / "oxts" / "timestamps.txt").write_text(stamps)
+        (tmp / "oxts" / "dataformat.txt").write_text(OXTS_FORMAT)
+        for cam in cameras:
+            img_dir = tmp / f"image_{cam:02d}" / "data"
+            depth_dir = tmp / "proj_depth" / "groundtruth" / f"image_{cam:02d}"
+            img_dir.mkdir(parents=True)
+            depth_dir.mkdir(parents=True)
+            (tmp / f"image_{cam:02d}" / "timestamps.txt").write_text(stamps)
+            for i, T in enumerate(camera_poses_kitti_raw(drive, cam)):
+                r, rgb = _render(drive, T, size)
+                _write_png(img_dir / f"{i:010d}.png", rgb)
+                _write_depth_png(depth_dir / f"{i:010d}.png", r.depth, 256.0, 0)
+                progress(1)
+
+
+# --------------------------------------------------------------- KITTI odometry
+
+def camera_poses_odometry(drive: Drive) -> np.ndarray:
+    """(N, 4, 4) rectified cam0 to world (the camera the pose files describe)."""
+    return drive.vehicle_to_world @ rig.rigid(np.eye(3), np.array([0.0, -rig.CAMERA_HEIGHT_M, 0.0]))
+
+
+def write_kitti_odometry(root: Path, sequence: str, drive: Drive, size: tuple[int, int] = rig.NATIVE_SIZE,
+                         camera: int = 2, progress: Progress = _noop) -> None:
+    """``sequences/NN`` (atomically) and ``poses/NN.txt``."""
+    T_w_cam0 = camera_poses_odometry(drive)
+    rel = np.linalg.inv(T_w_cam0[0]) @ T_w_cam0  # the pose file's world = first cam0
+    T_camN_cam0 = rig.rigid(np.eye(3), np.array([rig.CAMERA_X_OFFSET[camera], 0.0, 0.0]))
+    with atomic_directory(root / "sequences" / sequence) as tmp:
+        img_dir = tmp / f"image_{camera}"
+        depth_dir = tmp / f"depth_{camera}"
+        img_dir.mkdir(parents=True)
+        depth_dir.mkdir()
+        calib = [f"P{c}: " + " ".join(f"{v:.12e}" for v in rig.projection(size, c).ravel()) for c in range(4)]
+        Tr = (np.eye(4) @ rig.T_CAM0UNRECT_VELO)[:3].ravel()
+        calib.append("Tr: " + " ".join(f"{v:.12e}" for v in Tr))
+        (tmp / "calib.txt").write_text("\n".join(calib) + "\n")
+        (tmp / "times.txt").write_text("".join(f"{t:.6e}\n" for t in drive.times))
+        for i, T in enumerate(T_w_cam0 @ np.linalg.inv(T_camN_cam0)):
+            r, rgb = _render(drive, T, size)
+            _write_png(img_dir / f"{i:06d}.png", rgb)
+            _write_depth_png(depth_dir / f"{i:06d}.png", r.depth, 256.0, 0)
+            progress(1)
+    pose_dir = root / "poses"
+    pose_dir.mkdir(parents=True, exist_ok=True)
+    tmp_pose = pose_dir / f".{sequence}.txt.tmp"
+    tmp_pose.write_text("".join(" ".join(f"{v:.9e}" for v in T[:3].ravel()) + "\n" for T in rel))
+    tmp_pose.replace(pose_dir / f"{sequence}.txt")
+
+
+# ---------------------------------------------------------------- Virtual KITTI 2
+
+def vkitti2_intrinsics(size: tuple[int, int]) -> np.ndarray:
+    fx, fy, cx, cy = rig.VKITTI2_K
+    sx, sy = size[0] / rig.NATIVE_SIZE[0], size[1] / rig.NATIVE_SIZE[1]
+    return np.array([[fx * sx, 0, (cx + 0.5) * sx - 0.5], [0, fy * sy, (cy + 0.5) * sy - 0.5], [0, 0, 1.0]])
+
+
+def write_vkitti2_scene(scene_dir: Path, drive: Drive, conditions: Sequence[str],
+                        size: tuple[int, int] = rig.NATIVE_SIZE, progress: Progress = _noop) -> None:
+    """``SceneNN/{condition}/...`` for every condition (geometry rendered once a frame)."""
+    import cv2
+
+    from orbsfm.synth.render import render, shade
+
+    K = vkitti2_intrinsics(size)
+    T_w_cam0 = camera_poses_odometry(drive)
+    T_w_cam1 = T_w_cam0 @ rig.rigid(np.eye(3), np.array([rig.VKITTI2_BASELINE, 0.0, 0.0]))
+    n = len(T_w_cam0)
+    with atomic_directory(scene_dir) as tmp:
+        dirs = {}
+        for cond in conditions:
+            c = tmp / cond
+            (c / "frames" / "rgb" / "Camera_0").mkdir(parents=True)
+            (c / "frames" / "depth" / "Camera_0").mkdir(parents=True)
+            intr = ["frame cameraID K[0,0] K[1,1] K[0,2] K[1,2]"]
+            extr = ["frame cameraID r1,1 r1,2 r1,3 t1 r2,1 r2,2 r2,3 t2 r3,1 r3,2 r3,3 t3 0 0 0 1"]
+            for i in range(n):
+                for cam, T in ((0, T_w_cam0[i]), (1, T_w_cam1[i])):
+                    intr.append(f"{i} {cam} {K[0, 0]:.4f} {K[1, 1]:.4f} {K[0, 2]:.4f} {K[1, 2]:.4f}")
+                    extr.append(f"{i} {cam} " + " ".join(f"{v:.9g}" for v in np.linalg.inv(T).ravel()))
+            (c / "intrinsic.txt").write_text("\n".join(intr) + "\n")
+            (c / "extrinsic.txt").write_text("\n".join(extr) + "\n")
+            dirs[cond] = c
+        for i in range(n):
+            r = render(drive.world, K, T_w_cam0[i], size[0], size[1])
+            for cond, c in dirs.items():
+                rgb = shade(r, cond)
+                cv2.imwrite(str(c / "frames" / "rgb" / "Camera_0" / f"rgb_{i:05d}.jpg"),
+                            cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 95])
+                _write_depth_png(c / "frames" / "depth" / "Camera_0" / f"depth_{i:05d}.png", r.depth, 100.0, 65535)
+            progress(1)

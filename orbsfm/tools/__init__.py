@@ -1,0 +1,1 @@
+"""I/O-side helpers shared by stages: provenance records, source tracking."""

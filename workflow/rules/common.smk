@@ -1,0 +1,70 @@
+# Shared helpers: config validation, sequence lists, paths (included first).
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(workflow.basedir)))  # the orbsfm package beside this Snakefile
+
+from orbsfm.config import validate_config
+from orbsfm.tools.sources import stage_sources
+
+# Snakemake's validate() prints jsonschema's message without the key path; ours names it.
+validate_config(config, source="config")
+
+ENV = "../../envs/orbsfm.yaml"
+SYN = config.get("synthetic")
+RAW = config["datasets"].get("kitti_raw")
+ODO = config["datasets"].get("kitti_odometry")
+VK2 = config["datasets"].get("vkitti2")
+PREP = config["prepare"]
+SIZE = f"{PREP['width']}x{PREP['height']}"
+
+
+def sources(entry):
+    """The package files a stage runs (see orbsfm/tools/sources.py)."""
+    return list(stage_sources(entry))
+
+
+def read_list(path):
+    return [l.split("#")[0].strip() for l in open(path) if l.split("#")[0].strip()]
+
+
+def kitti_raw_all_drives():
+    """Every drive of the (real or synthetic) download, test drives included."""
+    if RAW is None:
+        return []
+    if RAW["drives"] != "auto":
+        return sorted(RAW["drives"])
+    if SYN is not None and Path(RAW["root"]).resolve() == (Path(SYN["root"]) / "kitti_raw").resolve():
+        date = SYN["kitti_raw"]["date"]
+        return [f"{date}_drive_{d}" for d in SYN["kitti_raw"]["drives"]]
+    from orbsfm.io.kitti_raw import list_drives
+
+    return list_drives(RAW["root"])
+
+
+def kitti_raw_train_drives():
+    test = set(read_list(RAW["test_scenes"]))
+    return [d for d in kitti_raw_all_drives() if d not in test]
+
+
+def prepared_stores():
+    out = []
+    if RAW is not None:
+        out += expand("prepared/kitti_raw/{drive}_{camera}.zarr", drive=kitti_raw_train_drives(), camera=RAW["cameras"])
+    if ODO is not None:
+        out += expand("prepared/kitti_odometry/{sequence}.zarr", sequence=ODO["sequences"])
+    if VK2 is not None:
+        out += expand("prepared/vkitti2/Scene{scene}_{condition}.zarr", scene=VK2["scenes"], condition=VK2["conditions"])
+    return out
+
+
+def raw_date(drive):
+    return drive[:10]
+
+
+def parent(path, levels=1):
+    """Folder ``levels`` above ``path`` (params derived from inputs, not hard-coded)."""
+    p = Path(str(path))
+    for _ in range(levels):
+        p = p.parent
+    return str(p)

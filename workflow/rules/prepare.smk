@@ -1,0 +1,108 @@
+# Native trees -> prepared/{dataset}/{sequence}.zarr (resized frames, K, poses).
+
+
+if RAW is not None:
+
+    rule prepare_kitti_raw:
+        output:
+            directory("prepared/kitti_raw/{date}_drive_{number}_{camera}.zarr"),
+        input:
+            drive=f"{RAW['root']}/{{date}}/{{date}}_drive_{{number}}_sync",
+            calib=f"{RAW['root']}/{{date}}/calib_cam_to_cam.txt",
+            src=sources("orbsfm.cli.prepare"),
+        params:
+            root=lambda w, input: parent(input.calib, 2),
+            size=SIZE,
+            interpolation=PREP["interpolation"],
+            selection=(
+                f"--static-frames {RAW['static_frames']}"
+                if RAW["static_frames"]
+                else f"--min-speed {RAW['min_speed_mps']}"
+            ),
+        wildcard_constraints:
+            date=r"\d{4}_\d{2}_\d{2}",
+            number=r"\d{4}",
+            camera=r"0[0-3]",
+        log:
+            "logs/prepare/kitti_raw/{date}_drive_{number}_{camera}.log",
+        conda:
+            ENV
+        shell:
+            "orbsfm prepare kitti-raw --root {params.root} --drive {wildcards.date}_drive_{wildcards.number} "
+            "--camera {wildcards.camera} {params.selection} --size {params.size} "
+            "--interpolation {params.interpolation} --out {output} > {log} 2>&1"
+
+
+if RAW is not None:
+
+    rule kitti_raw_manifest:
+        output:
+            "prepared/kitti_raw/manifest.json",
+        input:
+            stores=expand("prepared/kitti_raw/{drive}_{camera}.zarr", drive=kitti_raw_train_drives(), camera=RAW["cameras"]),
+            test_scenes=RAW["test_scenes"],
+            mapping=RAW["odometry_mapping"],
+            src=sources("orbsfm.cli.prepare"),
+        params:
+            drives=" ".join(kitti_raw_all_drives()),
+            cameras=" ".join(RAW["cameras"]),
+            val_fraction=RAW["val_fraction"],
+            seed=RAW["split_seed"],
+        log:
+            "logs/prepare/kitti_raw/manifest.log",
+        conda:
+            ENV
+        shell:
+            "orbsfm manifest --stores {input.stores} --drives {params.drives} --cameras {params.cameras} "
+            "--test-scenes {input.test_scenes} --val-fraction {params.val_fraction} --seed {params.seed} "
+            "--mapping {input.mapping} --out {output} > {log} 2>&1"
+
+
+if ODO is not None:
+
+    rule prepare_kitti_odometry:
+        output:
+            directory("prepared/kitti_odometry/{sequence}.zarr"),
+        input:
+            seq=f"{ODO['root']}/sequences/{{sequence}}",
+            src=sources("orbsfm.cli.prepare"),
+        params:
+            root=lambda w, input: parent(input.seq, 2),
+            camera=ODO["camera"],
+            size=SIZE,
+            interpolation=PREP["interpolation"],
+        wildcard_constraints:
+            sequence=r"\d{2}",
+        log:
+            "logs/prepare/kitti_odometry/{sequence}.log",
+        conda:
+            ENV
+        shell:
+            "orbsfm prepare kitti-odometry --root {params.root} --sequence {wildcards.sequence} "
+            "--camera {params.camera} --size {params.size} --interpolation {params.interpolation} "
+            "--out {output} > {log} 2>&1"
+
+
+if VK2 is not None:
+
+    rule prepare_vkitti2:
+        output:
+            directory("prepared/vkitti2/Scene{scene}_{condition}.zarr"),
+        input:
+            scene=f"{VK2['root']}/Scene{{scene}}",
+            src=sources("orbsfm.cli.prepare"),
+        params:
+            root=lambda w, input: parent(input.scene),
+            camera=VK2["camera"],
+            size=SIZE,
+            interpolation=PREP["interpolation"],
+        wildcard_constraints:
+            scene=r"\d{2}",
+        log:
+            "logs/prepare/vkitti2/Scene{scene}_{condition}.log",
+        conda:
+            ENV
+        shell:
+            "orbsfm prepare vkitti2 --root {params.root} --scene {wildcards.scene} --condition {wildcards.condition} "
+            "--camera {params.camera} --size {params.size} --interpolation {params.interpolation} "
+            "--out {output} > {log} 2>&1"

@@ -1,0 +1,117 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: orbsfm workflow configuration (config/config.yaml, config/kitti.yaml)
+type: object
+additionalProperties: false
+required: [datasets, prepare]
+
+$defs:
+  size:
+    type: array
+    items: {type: integer, minimum: 16, maximum: 4096}
+    minItems: 2
+    maxItems: 2
+    description: "[width, height] in pixels"
+  two_digits:
+    type: string
+    pattern: "^[0-9]{2}$"
+  drive_number:
+    type: string
+    pattern: "^[0-9]{4}$"
+
+properties:
+  synthetic:
+    description: Render a synthetic world in the three native layouts under `root`.
+    type: object
+    additionalProperties: false
+    required: [root, seed, native_size, kitti_raw, kitti_odometry, vkitti2]
+    properties:
+      root: {type: string, description: folder the synthetic trees are written to}
+      seed: {type: integer, minimum: 0}
+      native_size: {$ref: "#/$defs/size"}
+      kitti_raw:
+        type: object
+        additionalProperties: false
+        required: [date, drives, frames]
+        properties:
+          date: {type: string, pattern: "^[0-9]{4}_[0-9]{2}_[0-9]{2}$"}
+          drives: {type: array, items: {$ref: "#/$defs/drive_number"}, minItems: 1, uniqueItems: true}
+          frames: {type: integer, minimum: 3}
+      kitti_odometry:
+        type: object
+        additionalProperties: false
+        required: [sequences, frames]
+        properties:
+          sequences: {type: array, items: {$ref: "#/$defs/two_digits"}, minItems: 1, uniqueItems: true}
+          frames: {type: integer, minimum: 3}
+      vkitti2:
+        type: object
+        additionalProperties: false
+        required: [scenes, conditions, frames]
+        properties:
+          scenes: {type: array, items: {$ref: "#/$defs/two_digits"}, minItems: 1, uniqueItems: true}
+          conditions:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {enum: [clone, fog, morning, overcast, sunset]}
+          frames: {type: integer, minimum: 3}
+
+  datasets:
+    type: object
+    additionalProperties: false
+    properties:
+      kitti_raw:
+        type: object
+        additionalProperties: false
+        required: [root, drives, cameras, test_scenes, static_frames, min_speed_mps, val_fraction, split_seed, odometry_mapping]
+        properties:
+          root: {type: string, description: "KITTI-raw root holding {date}/{date}_drive_NNNN_sync"}
+          drives:
+            description: "'auto' (all drives under root) or a list like 2011_09_26_drive_0001"
+            oneOf:
+              - {const: auto}
+              - type: array
+                minItems: 1
+                uniqueItems: true
+                items: {type: string, pattern: "^[0-9]{4}_[0-9]{2}_[0-9]{2}_drive_[0-9]{4}$"}
+          cameras:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {enum: ["00", "01", "02", "03"]}
+          test_scenes: {type: string, description: drives excluded from training (Eigen test split)}
+          static_frames: {type: [string, "null"], description: "static-frame list (date drive frame), or null for the OXTS speed rule"}
+          min_speed_mps: {type: number, minimum: 0}
+          val_fraction: {type: number, minimum: 0, exclusiveMaximum: 1}
+          split_seed: {type: integer}
+          odometry_mapping: {type: string}
+      kitti_odometry:
+        type: object
+        additionalProperties: false
+        required: [root, sequences, camera]
+        properties:
+          root: {type: string, description: "KITTI odometry root holding sequences/NN and poses/NN.txt"}
+          sequences: {type: array, items: {$ref: "#/$defs/two_digits"}, minItems: 1, uniqueItems: true}
+          camera: {enum: [0, 1, 2, 3]}
+      vkitti2:
+        type: object
+        additionalProperties: false
+        required: [root, scenes, conditions, camera]
+        properties:
+          root: {type: string, description: "Virtual KITTI 2 root holding SceneNN/condition"}
+          scenes: {type: array, items: {$ref: "#/$defs/two_digits"}, minItems: 1, uniqueItems: true}
+          conditions:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: string, pattern: "^[A-Za-z0-9_-]+$"}
+          camera: {enum: [0, 1]}
+
+  prepare:
+    type: object
+    additionalProperties: false
+    required: [width, height, interpolation]
+    properties:
+      width: {type: integer, minimum: 32, maximum: 4096, multipleOf: 32}
+      height: {type: integer, minimum: 32, maximum: 4096, multipleOf: 32}
+      interpolation: {enum: [area, linear, cubic]}
