@@ -4,6 +4,10 @@
 # Validated against workflow/schemas/config.schema.yaml: a root that does not
 # exist stops the run before any job starts, naming the key and the path.
 
+# No synthetic world (this replaces config.yaml's `synthetic` section when
+# passed with --configfile).
+synthetic: null
+
 datasets:
   kitti_raw:
     # Unzipped KITTI-raw "synced+rectified" drives and the per-date calibration:

@@ -6,7 +6,7 @@
 "00": {drive: 2011_10_03_drive_0027, start: 0, end: 4540}
 "01": {drive: 2011_10_03_drive_0042, start: 0, end: 1100}
 "02": {drive: 2011_10_03_drive_0034, start: 0, end: 4660}
-"03": {drive: 2011_09_26_drive_0067, start: 0, end: 800}
+"03": {drive: 2011_09_26_drive_0067, start: 0, end: 800, in_raw_release: false}
 "04": {drive: 2011_09_30_drive_0016, start: 0, end: 270}
 "05": {drive: 2011_09_30_drive_0018, start: 0, end: 2760}
 "06": {drive: 2011_09_30_drive_0020, start: 0, end: 1100}

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from orbsfm.errors import InputError
-from orbsfm.io.sequence import SequenceSource, read_matrix_lines, require_min_frames
+from orbsfm.io.sequence import SequenceSource, read_matrix_lines, require_frames, require_min_frames
 
 
 def read_projection(calib_path: Path, camera: int) -> np.ndarray:
@@ -61,14 +61,15 @@ def read_sequence(root: str | Path, sequence: str, camera: int = 2) -> SequenceS
     image_dir = seq_dir / f"image_{camera}"
     if not image_dir.is_dir():
         raise InputError(image_dir, "camera image folder does not exist")
-    frames = sorted(image_dir.glob("*.png"))
-    require_min_frames(image_dir, len(frames))
     P = read_projection(seq_dir / "calib.txt", camera)
     K = P[:, :3]
     times_path = seq_dir / "times.txt"
     times = read_matrix_lines(times_path, 1, what="timestamp")[:, 0]
-    if len(times) != len(frames):
-        raise InputError(times_path, f"has {len(times)} timestamps for {len(frames)} images in {image_dir}")
+    require_min_frames(seq_dir, len(times))
+    frames = require_frames(image_dir, [f"{i:06d}.png" for i in range(len(times))], times_path)
+    extra = len(list(image_dir.glob("*.png"))) - len(frames)
+    if extra:
+        raise InputError(image_dir, f"has {extra} more images than {times_path} lists")
 
     pose_path = root / "poses" / f"{sequence}.txt"
     poses = None

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from orbsfm.errors import InputError
-from orbsfm.io.sequence import SequenceSource, require_min_frames
+from orbsfm.io.sequence import SequenceSource, require_frames, require_min_frames
 
 OXTS_FIELDS = 30
 DRIVE_RE = re.compile(r"^(\d{4}_\d{2}_\d{2})_drive_(\d{4})(?:_sync)?$")
@@ -62,23 +62,27 @@ def read_calib_file(path: Path, required: dict[str, int]) -> dict[str, np.ndarra
     return data
 
 
-def parse_timestamps(path: Path, expected: int) -> np.ndarray:
-    """KITTI ``YYYY-MM-DD HH:MM:SS.nnnnnnnnn`` lines -> seconds since the first."""
+def parse_timestamps(path: Path, expected: int | None) -> np.ndarray:
+    """KITTI ``YYYY-MM-DD HH:MM:SS.nnnnnnnnn`` lines -> seconds since the first.
+
+    Whole seconds and the fraction are kept apart, so nanoseconds survive
+    (an absolute POSIX time in float64 only resolves about 0.2 microseconds).
+    """
     if not path.is_file():
         raise InputError(path, "timestamps file is missing")
     lines = [ln.strip() for ln in path.read_text().splitlines() if ln.strip()]
-    if len(lines) != expected:
+    if expected is not None and len(lines) != expected:
         raise InputError(path, f"has {len(lines)} timestamps for {expected} frames")
-    out = []
+    whole, frac = [], []
     for i, ln in enumerate(lines, 1):
         try:
-            head, frac = ln.split(".")
-            t = dt.datetime.strptime(head, "%Y-%m-%d %H:%M:%S").replace(tzinfo=dt.timezone.utc)
-            out.append(t.timestamp() + float("0." + frac))
+            head, digits = ln.split(".")
+            t = dt.datetime.strptime(head, "%Y-%m-%d %H:%M:%S")
+            whole.append(int((t - dt.datetime(2000, 1, 1)).total_seconds()))
+            frac.append(float("0." + digits))
         except ValueError:
             raise InputError(path, f"line {i} is not a KITTI timestamp: {ln!r}") from None
-    arr = np.asarray(out)
-    return arr - arr[0]
+    return (np.asarray(whole) - whole[0]) + (np.asarray(frac) - frac[0])
 
 
 def check_oxts(files: list[Path]) -> np.ndarray:
@@ -125,15 +129,14 @@ def read_drive(root: str | Path, drive: str, camera: str) -> SequenceSource:
     image_dir = drive_dir / f"image_{cam_key}" / "data"
     if not image_dir.is_dir():
         raise InputError(image_dir, "camera image folder does not exist")
-    frames = sorted(image_dir.glob("*.png"))
-    require_min_frames(image_dir, len(frames))
-
     oxts_dir = drive_dir / "oxts" / "data"
     oxts_files = sorted(oxts_dir.glob("*.txt"))
-    if len(oxts_files) != len(frames):
-        raise InputError(oxts_dir, f"has {len(oxts_files)} OXTS packets for {len(frames)} images in {image_dir}")
-    if [f.stem for f in oxts_files] != [f.stem for f in frames]:
-        raise InputError(oxts_dir, f"OXTS packet names do not match the image names in {image_dir}")
+    require_min_frames(oxts_dir, len(oxts_files), "OXTS packets")
+    # the synced drive has one packet per frame: the packets name the frames
+    frames = require_frames(image_dir, [f"{f.stem}.png" for f in oxts_files], oxts_dir)
+    extra = len(list(image_dir.glob("*.png"))) - len(frames)
+    if extra:
+        raise InputError(image_dir, f"has {extra} more images than {oxts_dir} has OXTS packets")
     packets = check_oxts(oxts_files)
     stamp_file = drive_dir / f"image_{cam_key}" / "timestamps.txt"
     if not stamp_file.is_file():

@@ -74,3 +74,12 @@ def read_matrix_lines(path: Path, n_values: int, *, what: str) -> np.ndarray:
         except ValueError:
             raise InputError(path, f"line {lineno} is not numeric ({what})") from None
     return np.asarray(rows, dtype=np.float64).reshape(-1, n_values)
+
+
+def require_frames(folder: Path, names: list[str], listed_in: Path) -> list[Path]:
+    """The frame files ``names`` in ``folder``; the first missing one is an error."""
+    paths = [folder / n for n in names]
+    for p in paths:
+        if not p.is_file():
+            raise InputError(p, f"image is missing ({listed_in.name} lists {len(names)} frames)")
+    return paths

@@ -72,7 +72,8 @@ def build_manifest(
         # Facts of the split rule, whatever was downloaded: odometry sequences whose
         # raw drive is not an Eigen test drive (on full KITTI: 01 02 06 08 09 10) ...
         "odometry_overlapping_training_split": sorted(
-            s for s, e in odometry_mapping.items() if e["drive"] not in set(test)),
+            s for s, e in odometry_mapping.items()
+            if e["drive"] not in set(test) and e.get("in_raw_release", True)),
         # ... and those whose raw drive is in this run's training or validation set.
         "odometry_in_this_training_set": {
             s: e["drive"] for s, e in sorted(odometry_mapping.items()) if e["drive"] in in_training},

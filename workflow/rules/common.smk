@@ -20,8 +20,9 @@ SIZE = f"{PREP['width']}x{PREP['height']}"
 
 
 def sources(entry):
-    """The package files a stage runs (see orbsfm/tools/sources.py)."""
-    return list(stage_sources(entry))
+    """The package files a stage runs (see orbsfm/tools/sources.py), as paths
+    beside this Snakefile, so they resolve from any --directory."""
+    return [str(Path(workflow.basedir) / p) for p in stage_sources(entry)]
 
 
 def read_list(path):

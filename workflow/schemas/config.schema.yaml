@@ -20,8 +20,8 @@ $defs:
 
 properties:
   synthetic:
-    description: Render a synthetic world in the three native layouts under `root`.
-    type: object
+    description: Render a synthetic world in the three native layouts under `root` (null = real data only).
+    type: [object, "null"]
     additionalProperties: false
     required: [root, seed, native_size, kitti_raw, kitti_odometry, vkitti2]
     properties:

@@ -1,0 +1,90 @@
+"""Config validation: the shipped configs pass; mistakes get one clear line each."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+
+from conftest import REPO
+from orbsfm.config import load_yaml, validate_config
+from orbsfm.errors import ConfigError
+
+
+@pytest.fixture
+def default():
+    return load_yaml(REPO / "config" / "config.yaml")
+
+
+def test_shipped_configs_match_the_schema(default):
+    validate_config(default, base_dir=REPO)
+    validate_config(load_yaml(REPO / "config" / "kitti.yaml"), base_dir=REPO, check_paths=False)
+
+
+def test_kitti_config_placeholder_roots_are_reported_by_key(default):
+    with pytest.raises(ConfigError) as e:
+        validate_config(load_yaml(REPO / "config" / "kitti.yaml"), base_dir=REPO)
+    msg = str(e.value)
+    for key in ("datasets.kitti_raw.root", "datasets.kitti_odometry.root", "datasets.vkitti2.root"):
+        assert key in msg
+    assert "'/path/to/kitti_raw' does not exist" in msg
+
+
+def test_unknown_key_is_named_with_the_allowed_ones(default):
+    bad = copy.deepcopy(default)
+    bad["prepare"]["widht"] = 832
+    with pytest.raises(ConfigError, match=r"prepare: unknown key\(s\) 'widht'; allowed: height, interpolation, width"):
+        validate_config(bad, base_dir=REPO)
+
+
+def test_wrong_type_is_named_with_its_path(default):
+    bad = copy.deepcopy(default)
+    bad["datasets"]["kitti_raw"]["cameras"] = [2, "03"]
+    with pytest.raises(ConfigError, match=r"datasets\.kitti_raw\.cameras\[0\]: 2 is not one of"):
+        validate_config(bad, base_dir=REPO)
+    bad = copy.deepcopy(default)
+    bad["prepare"]["height"] = "256"
+    with pytest.raises(ConfigError, match=r"prepare\.height: '256' has the wrong type, expected integer"):
+        validate_config(bad, base_dir=REPO)
+
+
+def test_unquoted_yaml_date_is_caught(default):
+    bad = copy.deepcopy(default)
+    bad["synthetic"]["kitti_raw"]["date"] = 20110926  # what YAML makes of 2011_09_26
+    with pytest.raises(ConfigError, match=r"synthetic\.kitti_raw\.date: 20110926 has the wrong type"):
+        validate_config(bad, base_dir=REPO)
+
+
+def test_missing_folder_and_file_outside_the_synthetic_root(default, tmp_path):
+    bad = copy.deepcopy(default)
+    bad["datasets"]["kitti_odometry"]["root"] = str(tmp_path / "nowhere")
+    bad["datasets"]["kitti_raw"]["test_scenes"] = "config/splits/none.txt"
+    with pytest.raises(ConfigError) as e:
+        validate_config(bad, base_dir=REPO)
+    assert f"datasets.kitti_odometry.root: folder '{tmp_path / 'nowhere'}' does not exist" in str(e.value)
+    assert "datasets.kitti_raw.test_scenes: file 'config/splits/none.txt' does not exist" in str(e.value)
+
+
+def test_synthetic_roots_need_not_exist_yet(default, tmp_path):
+    import shutil
+
+    shutil.copytree(REPO / "config", tmp_path / "config")
+    assert not (tmp_path / "data").exists()
+    validate_config(default, base_dir=tmp_path)  # the synth rules render them
+    real = copy.deepcopy(default)
+    del real["synthetic"]
+    with pytest.raises(ConfigError, match="datasets.kitti_raw.root: folder 'data/synthetic/kitti_raw' does not exist"):
+        validate_config(real, base_dir=tmp_path)
+
+
+def test_snakemake_refuses_an_invalid_config_before_any_job(tmp_path):
+    import subprocess
+    import sys
+
+    cfg = tmp_path / "bad.yaml"
+    text = (REPO / "config" / "config.yaml").read_text().replace("interpolation: area", "interpolation: nearest")
+    cfg.write_text(text)
+    res = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--configfile", str(cfg)], cwd=REPO,
+                         capture_output=True, text=True)
+    assert res.returncode != 0
+    assert "prepare.interpolation: 'nearest' is not one of ['area', 'linear', 'cubic']" in res.stdout + res.stderr

@@ -1,0 +1,142 @@
+"""End to end: the Snakemake DAG on a tiny synthetic world, and reruns after
+edits to the orbsfm package."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from conftest import REPO
+from orbsfm.io.store import open_prepared
+
+pytestmark = pytest.mark.workflow
+
+TINY = {
+    "synthetic": {
+        "root": "data/synthetic", "seed": 3, "native_size": [621, 188],
+        "kitti_raw": {"date": "2011_09_26", "drives": ["0001", "0002", "0005"], "frames": 5},
+        "kitti_odometry": {"sequences": ["00"], "frames": 5},
+        "vkitti2": {"scenes": ["01"], "conditions": ["clone", "fog"], "frames": 5},
+    },
+    "datasets": {
+        "kitti_raw": {"root": "data/synthetic/kitti_raw", "drives": "auto", "cameras": ["02", "03"],
+                      "test_scenes": "config/splits/eigen_test_scenes.txt", "static_frames": None,
+                      "min_speed_mps": 0.5, "val_fraction": 0.1, "split_seed": 8964,
+                      "odometry_mapping": "config/splits/odometry_to_raw.yaml"},
+        "kitti_odometry": {"root": "data/synthetic/kitti_odometry", "sequences": ["00"], "camera": 2},
+        "vkitti2": {"root": "data/synthetic/vkitti2", "scenes": ["01"], "conditions": ["clone", "fog"], "camera": 0},
+    },
+    "prepare": {"width": 256, "height": 96, "interpolation": "area"},
+}
+
+
+def snakemake(workdir: Path, *args: str) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(workdir),
+           "--configfile", str(workdir / "config" / "tiny.yaml"), *args]
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    return subprocess.run(cmd, capture_output=True, text=True, env=env)
+
+
+def planned(workdir: Path) -> dict[str, int]:
+    """Jobs a dry run would execute, by rule."""
+    res = snakemake(workdir, "-n", "--quiet", "rules")
+    assert res.returncode == 0, res.stderr
+    counts = {}
+    for line in res.stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 2 and parts[1].isdigit() and parts[0] not in ("total", "job"):
+            counts[parts[0]] = int(parts[1])
+    return counts
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory) -> Path:
+    wd = tmp_path_factory.mktemp("workflow")
+    shutil.copytree(REPO / "config", wd / "config")
+    (wd / "config" / "tiny.yaml").write_text(yaml.safe_dump(TINY))
+    res = snakemake(wd, "--cores", "2")
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    return wd
+
+
+def test_dag_builds_every_prepared_store(workdir):
+    stores = sorted(p.name for p in (workdir / "prepared").glob("*/*.zarr"))
+    assert stores == ["00.zarr", "2011_09_26_drive_0001_02.zarr", "2011_09_26_drive_0001_03.zarr",
+                      "2011_09_26_drive_0005_02.zarr", "2011_09_26_drive_0005_03.zarr",
+                      "Scene01_clone.zarr", "Scene01_fog.zarr"]
+    p = open_prepared(workdir / "prepared" / "vkitti2" / "Scene01_fog.zarr")
+    assert p.rgb.shape == (5, 96, 256, 3) and p.attrs["original_size"] == [621, 188]
+    # the Eigen test drive 0002 is never rendered, let alone prepared
+    assert not (workdir / "data" / "synthetic" / "kitti_raw" / "2011_09_26" / "2011_09_26_drive_0002_sync").exists()
+    for log in ("synth/kitti_raw/2011_09_26_drive_0001.log", "prepare/kitti_raw/manifest.log",
+                "prepare/vkitti2/Scene01_fog.log"):
+        assert (workdir / "logs" / log).is_file(), log
+
+
+def test_manifest_splits_by_drive(workdir):
+    m = json.loads((workdir / "prepared" / "kitti_raw" / "manifest.json").read_text())
+    assert m["excluded_test_drives"] == ["2011_09_26_drive_0002"]
+    assert len(m["train_drives"]) == 1 and len(m["val_drives"]) == 1
+    assert sorted(m["train_drives"] + m["val_drives"]) == ["2011_09_26_drive_0001", "2011_09_26_drive_0005"]
+    assert m["val"] == [f"{m['val_drives'][0]}_02", f"{m['val_drives'][0]}_03"]
+    assert m["frames"]["train"] + m["frames"]["val"] == sum(s["frames"] for s in m["stores"].values())
+    assert m["odometry_in_this_training_set"] == {}
+
+
+def test_nothing_to_do_after_a_complete_run(workdir):
+    assert planned(workdir) == {}
+
+
+def _touch_future(path: Path):
+    st = path.stat()
+    future = time.time() + 3600
+    os.utime(path, (future, future))
+    return st
+
+
+def test_editing_a_prepare_module_reruns_preparation_only(workdir):
+    path = REPO / "orbsfm" / "prepare" / "stage.py"
+    st = _touch_future(path)
+    try:
+        jobs = planned(workdir)
+    finally:
+        os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert jobs.get("prepare_kitti_raw") == 4 and jobs.get("prepare_vkitti2") == 2
+    assert jobs.get("prepare_kitti_odometry") == 1 and jobs.get("kitti_raw_manifest") == 1
+    assert not any(rule.startswith("synth") for rule in jobs)
+    assert planned(workdir) == {}
+
+
+def test_editing_a_shared_module_reruns_every_stage_that_imports_it(workdir):
+    path = REPO / "orbsfm" / "io" / "store.py"  # used by synth (atomic folders) and prepare
+    st = _touch_future(path)
+    try:
+        jobs = planned(workdir)
+    finally:
+        os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert jobs.get("synth_kitti_raw_drive") == 2 and jobs.get("synth_vkitti2") == 1
+    assert jobs.get("prepare_kitti_raw") == 4
+
+
+def test_editing_the_renderer_reruns_synth_and_what_follows(workdir):
+    path = REPO / "orbsfm" / "synth" / "render.py"
+    st = _touch_future(path)
+    try:
+        jobs = planned(workdir)
+    finally:
+        os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert jobs.get("synth_kitti_odometry") == 1 and jobs.get("prepare_kitti_odometry") == 1
+
+
+def test_lint_is_clean():
+    res = subprocess.run([sys.executable, "-m", "snakemake", "--lint"], cwd=REPO, capture_output=True, text=True)
+    assert res.returncode == 0
+    assert "Lints for" not in res.stdout + res.stderr
