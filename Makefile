@@ -5,6 +5,8 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 CORES  ?= all
 export ORBSFM_REFERENCE_DIR ?= $(abspath ../shared/reference)
+# rules call `orbsfm`: the venv's bin comes first, activated or not
+export PATH := $(abspath $(BIN)):$(PATH)
 
 .PHONY: venv demo test test-fast lint bench clean
 

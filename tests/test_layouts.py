@@ -123,3 +123,21 @@ def test_synthetic_oxts_packets_parse_like_real_ones(tiny_trees, reference):
     stamps = kitti_raw.parse_timestamps(reference / "real_frames" / "kitti_raw_2011_09_26_calib_oxts"
                                         / "2011_09_26_drive_0001_sync" / "oxts" / "timestamps.txt", expected=None)
     assert stamps[1] == pytest.approx(0.109958171, abs=1e-9)
+
+
+def test_synthetic_stops_are_what_static_frame_removal_removes():
+    """A 60-frame synthetic drive (the demo's length) halts; its OXTS speed says so,
+    and the speed rule drops the standing frames and keeps the moving ones."""
+    from orbsfm.core.splits import moving_frames
+
+    drive = layouts.make_drive(rig.derived_seed(0, "kitti_raw", "2011_09_26_drive_0001"), 60)
+    packets = layouts.oxts_packets(drive)
+    speed = np.linalg.norm(packets[:, 8:11], axis=1)
+    stopped = np.flatnonzero(speed == 0)
+    assert len(stopped) >= 10  # at least a second standing still
+    keep = set(moving_frames(speed, drive.times, 1.0).tolist())
+    standing = {i for i in range(1, 60) if speed[i] == 0 and speed[i - 1] == 0}
+    fast = {i for i in range(1, 60) if speed[i] >= 1.0 and speed[i - 1] >= 1.0}
+    assert len(standing) >= 9
+    assert not keep & standing
+    assert fast <= keep

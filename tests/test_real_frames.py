@@ -25,8 +25,8 @@ def test_prepare_real_odometry_06_gray(reference, tmp_path):
     shutil.copy(src_dir / "calib.txt", seq / "calib.txt")  # unlabelled P0/P1 rows, as in this copy
     n = len(list((seq / "image_0").glob("*.png")))
     (seq / "times.txt").write_text("".join(f"{i * 0.1036:.6e}\n" for i in range(n)))
-    poses = (src_dir / "poses.txt").read_text().splitlines()
-    assert len(poses) == n - 1  # the copy has poses for frames 0..49 only: evaluate without GT
+    (tmp_path / "odometry" / "poses").mkdir()
+    shutil.copy(src_dir / "poses.txt", tmp_path / "odometry" / "poses" / "06.txt")
     out = tmp_path / "06.zarr"
     res = subprocess.run([sys.executable, "-m", "orbsfm.cli.main", "-q", "prepare", "kitti-odometry",
                           "--root", str(tmp_path / "odometry"), "--sequence", "06", "--camera", "0",
@@ -41,13 +41,15 @@ def test_prepare_real_odometry_06_gray(reference, tmp_path):
     frame = p.rgb[7]
     assert np.array_equal(frame[..., 0], frame[..., 2])  # gray repeated to 3 channels
     assert np.array_equal(frame[..., 0], cv2.resize(gray, (832, 256), interpolation=cv2.INTER_AREA))
-    assert p.poses is None
+    # camera 0 is the pose file's own camera: stored poses are the file's rows
+    assert np.allclose(p.poses, kitti_odometry.read_poses(src_dir / "poses.txt"))
+    assert p.attrs["has_poses"] is True
 
 
 def test_real_odometry_poses_read_with_the_cam0_convention(reference, tmp_path):
     src_dir = reference / "real_frames" / "kitti_odometry_06_gray"
     poses = kitti_odometry.read_poses(src_dir / "poses.txt")
-    assert poses.shape == (50, 4, 4) and np.allclose(poses[0], np.eye(4), atol=1e-9)
+    assert poses.shape == (51, 4, 4) and np.allclose(poses[0], np.eye(4), atol=1e-9)
     # the car drives forward (+z of camera 0) about 1.2 m a frame at the start
     assert poses[1, 2, 3] == pytest.approx(1.198998)
 
@@ -59,4 +61,4 @@ def test_real_kitti_raw_calibration_and_oxts_read(reference):
     assert calib["P_rect_02"][0] == pytest.approx(721.5377)
     packets = kitti_raw.check_oxts(sorted((date_dir / "2011_09_26_drive_0001_sync" / "oxts" / "data").glob("*.txt")))
     assert packets.shape == (1, 30)
-    assert np.linalg.norm(packets[0, 8:11]) == pytest.approx(13.1793, abs=1e-3)  # about 47 km/h
+    assert np.linalg.norm(packets[0, 8:11]) == pytest.approx(13.173349, abs=1e-6)  # |(vf, vl, vu)|, about 47 km/h

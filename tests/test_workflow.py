@@ -8,7 +8,6 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -39,7 +38,7 @@ TINY = {
 
 
 def snakemake(workdir: Path, *args: str) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(workdir),
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(workdir / "Snakefile"), "-d", str(workdir),
            "--configfile", str(workdir / "config" / "tiny.yaml"), *args]
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
     return subprocess.run(cmd, capture_output=True, text=True, env=env)
@@ -59,8 +58,11 @@ def planned(workdir: Path) -> dict[str, int]:
 
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory) -> Path:
+    """A copy of the workflow and package (so tests may edit its sources), run once."""
     wd = tmp_path_factory.mktemp("workflow")
-    shutil.copytree(REPO / "config", wd / "config")
+    for name in ("config", "workflow", "envs", "orbsfm"):
+        shutil.copytree(REPO / name, wd / name, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(REPO / "Snakefile", wd / "Snakefile")
     (wd / "config" / "tiny.yaml").write_text(yaml.safe_dump(TINY))
     res = snakemake(wd, "--cores", "2")
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
@@ -95,45 +97,38 @@ def test_nothing_to_do_after_a_complete_run(workdir):
     assert planned(workdir) == {}
 
 
-def _touch_future(path: Path):
-    st = path.stat()
-    future = time.time() + 3600
-    os.utime(path, (future, future))
-    return st
+def _edit(workdir: Path, module: str):
+    """Append a comment to a module of the copied package; return an undo."""
+    path = workdir / module
+    text = path.read_text()
+    path.write_text(text + "\n# edited by test_workflow\n")
+    return lambda: path.write_text(text)
 
 
 def test_editing_a_prepare_module_reruns_preparation_only(workdir):
-    path = REPO / "orbsfm" / "prepare" / "stage.py"
-    st = _touch_future(path)
-    try:
-        jobs = planned(workdir)
-    finally:
-        os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    undo = _edit(workdir, "orbsfm/prepare/stage.py")
+    jobs = planned(workdir)
+    undo()
     assert jobs.get("prepare_kitti_raw") == 4 and jobs.get("prepare_vkitti2") == 2
     assert jobs.get("prepare_kitti_odometry") == 1 and jobs.get("kitti_raw_manifest") == 1
     assert not any(rule.startswith("synth") for rule in jobs)
-    assert planned(workdir) == {}
+    assert planned(workdir) == {}  # undone: the checksum matches again
 
 
 def test_editing_a_shared_module_reruns_every_stage_that_imports_it(workdir):
-    path = REPO / "orbsfm" / "io" / "store.py"  # used by synth (atomic folders) and prepare
-    st = _touch_future(path)
-    try:
-        jobs = planned(workdir)
-    finally:
-        os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    undo = _edit(workdir, "orbsfm/io/store.py")  # synth (atomic folders) and prepare use it
+    jobs = planned(workdir)
+    undo()
     assert jobs.get("synth_kitti_raw_drive") == 2 and jobs.get("synth_vkitti2") == 1
     assert jobs.get("prepare_kitti_raw") == 4
 
 
 def test_editing_the_renderer_reruns_synth_and_what_follows(workdir):
-    path = REPO / "orbsfm" / "synth" / "render.py"
-    st = _touch_future(path)
-    try:
-        jobs = planned(workdir)
-    finally:
-        os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    undo = _edit(workdir, "orbsfm/synth/render.py")
+    jobs = planned(workdir)
+    undo()
     assert jobs.get("synth_kitti_odometry") == 1 and jobs.get("prepare_kitti_odometry") == 1
+    assert jobs.get("synth_kitti_raw_calib") == 1
 
 
 def test_lint_is_clean():
