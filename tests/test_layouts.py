@@ -141,3 +141,31 @@ def test_synthetic_stops_are_what_static_frame_removal_removes():
     assert len(standing) >= 9
     assert not keep & standing
     assert fast <= keep
+
+
+def test_synth_all_renders_what_a_config_describes(tmp_path):
+    """`orbsfm synth all` (by hand, no Snakemake) writes every configured tree."""
+    import shutil
+    import subprocess
+    import sys
+
+    import yaml
+
+    from conftest import REPO
+
+    shutil.copytree(REPO / "config", tmp_path / "config")
+    cfg = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    cfg["synthetic"].update({"native_size": [310, 94],
+                             "kitti_raw": {"date": "2011_09_26", "drives": ["0001"], "frames": 3},
+                             "kitti_odometry": {"sequences": ["04"], "frames": 3},
+                             "vkitti2": {"scenes": ["02"], "conditions": ["clone", "sunset"], "frames": 3}})
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(cfg))
+    res = subprocess.run([sys.executable, "-m", "orbsfm.cli.main", "-q", "synth", "all", "--config", "c.yaml"],
+                         cwd=tmp_path, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    syn = tmp_path / "data" / "synthetic"
+    assert len(list((syn / "kitti_raw/2011_09_26/2011_09_26_drive_0001_sync/image_03/data").glob("*.png"))) == 3
+    src = kitti_odometry.read_sequence(syn / "kitti_odometry", "04", 2)
+    assert len(src.frames) == 3 and read_rgb(src.frames[0]).shape == (94, 310, 3)
+    assert np.allclose(src.K, rig.intrinsics((310, 94)))
+    assert len(vkitti2.read_scene(syn / "vkitti2", "02", "sunset").frames) == 3
