@@ -28,6 +28,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=40)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--size", default="832x256")
+    ap.add_argument("--compression", default="none", choices=["none", "lz4", "zstd"])
     args = ap.parse_args()
 
     import cv2
@@ -55,7 +56,7 @@ def main() -> None:
                 cv2.resize(img, size, interpolation=cv2.INTER_AREA)
 
         def ours() -> None:
-            prepare_sequence(src, tmp / "00.zarr", size, progress=False)
+            prepare_sequence(src, tmp / "00.zarr", size, compression=args.compression, progress=False)
 
         times = {"bare": [], "prepare": []}
         for _ in range(args.repeats):
@@ -67,7 +68,7 @@ def main() -> None:
         n = args.frames
         print(json.dumps({
             "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
-            "frames": n, "native": "1242x375", "stored": args.size,
+            "frames": n, "native": "1242x375", "stored": args.size, "compression": args.compression,
             "render_write_frames_per_s": round(n / t_render, 2),
             "bare_loop_frames_per_s": round(n / med["bare"], 1),
             "prepare_frames_per_s": round(n / med["prepare"], 1),

@@ -49,3 +49,4 @@ prepare:
   width: 416
   height: 128
   interpolation: area
+  compression: none               # none | lz4 | zstd (frame chunks; none is fastest)

@@ -41,3 +41,4 @@ prepare:
   width: 832
   height: 256
   interpolation: area
+  compression: none               # none | lz4 | zstd (frame chunks; none is fastest)

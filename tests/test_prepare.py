@@ -110,3 +110,16 @@ def test_info_prints_the_store(tiny_trees, tmp_path):
     res = orbsfm("info", out)
     info = json.loads(res.stdout)
     assert info["frames"] == TINY_FRAMES and info["size"] == [416, 128] and info["has_poses"] is True
+
+
+@pytest.mark.parametrize("codec", ["lz4", "zstd"])
+def test_compressed_stores_hold_the_same_frames(tiny_trees, tmp_path, codec):
+    plain, packed = tmp_path / "plain.zarr", tmp_path / f"{codec}.zarr"
+    for out, c in ((plain, "none"), (packed, codec)):
+        assert orbsfm("prepare", "kitti-odometry", "--root", tiny_trees["kitti_odometry"], "--sequence", "00",
+                      "--size", "416x128", "--compression", c, "--out", out).returncode == 0
+    a, b = open_prepared(plain), open_prepared(packed)
+    assert np.array_equal(a.rgb[:], b.rgb[:])
+    assert b.attrs["provenance"]["parameters"]["compression"] == codec
+    size = lambda p: sum(f.stat().st_size for f in (p / "rgb").rglob("*") if f.is_file())
+    assert size(packed) < 0.9 * size(plain)

@@ -73,6 +73,8 @@ def _prepare(sub: argparse._SubParsersAction) -> None:
     for q in (r, o, v):
         q.add_argument("--size", type=size_arg, required=True, help="stored WIDTHxHEIGHT, e.g. 832x256")
         q.add_argument("--interpolation", choices=["area", "linear", "cubic"], default="area")
+        q.add_argument("--compression", choices=["none", "lz4", "zstd"], default="none",
+                       help="codec of the frame chunks (none: fastest to write and read)")
         q.add_argument("--out", required=True, help="the .zarr store to write")
     p.set_defaults(module="orbsfm.cli.prepare")
 

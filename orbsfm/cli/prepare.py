@@ -28,7 +28,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         source = vkitti2.read_scene(args.root, args.scene, args.condition, args.camera)
     res = prepare_sequence(source, args.out, args.size, keep=keep, interpolation=args.interpolation,
-                           selection=selection, progress=not args.quiet)
+                           compression=args.compression, selection=selection, progress=not args.quiet)
     print(f"{res.store}: {res.frames_kept} of {res.frames_total} frames, "
           f"{res.original_size[0]}x{res.original_size[1]} -> {res.size[0]}x{res.size[1]}")
     return 0

@@ -23,6 +23,21 @@ import numpy as np
 from orbsfm.errors import InputError
 
 FORMAT_VERSION = 1
+# Frame chunk codecs. Uncompressed is the default: it writes 3-4x faster than
+# zstd and reads fastest for training, and real KITTI frames shrink little.
+COMPRESSION = ("none", "lz4", "zstd")
+
+
+def _compressors(name: str):
+    from zarr.codecs import BloscCodec, ZstdCodec
+
+    if name == "none":
+        return None
+    if name == "lz4":
+        return BloscCodec(cname="lz4", clevel=5, shuffle="noshuffle")
+    if name == "zstd":
+        return ZstdCodec(level=3)
+    raise ValueError(f"compression must be one of {COMPRESSION}, got {name!r}")
 
 
 def _tmp_path(out: Path) -> Path:
@@ -54,12 +69,13 @@ def atomic_directory(out: str | Path) -> Iterator[Path]:
 class PreparedWriter:
     """Fill one prepared store block by block (inside :func:`atomic_directory`)."""
 
-    def __init__(self, path: Path, n: int, size: tuple[int, int], block: int = 16) -> None:
+    def __init__(self, path: Path, n: int, size: tuple[int, int], block: int = 16, compression: str = "none") -> None:
         import zarr
 
         self.group = zarr.open_group(str(path), mode="w")
         w, h = size
-        self.rgb = self.group.create_array("rgb", shape=(n, h, w, 3), dtype="uint8", chunks=(1, h, w, 3))
+        self.rgb = self.group.create_array("rgb", shape=(n, h, w, 3), dtype="uint8", chunks=(1, h, w, 3),
+                                           compressors=_compressors(compression))
         self.n = n
         self.block = block
         self._buf: list[np.ndarray] = []

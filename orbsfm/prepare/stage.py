@@ -43,6 +43,7 @@ def prepare_sequence(
     *,
     keep: np.ndarray | None = None,
     interpolation: str = "area",
+    compression: str = "none",
     selection: dict[str, Any] | None = None,
     progress: bool = True,
 ) -> PrepareResult:
@@ -53,6 +54,7 @@ def prepare_sequence(
         out: store path, ``prepared/{dataset}/{sequence}.zarr``.
         size: stored (width, height).
         keep: indices of frames to keep (static frames removed); all if None.
+        compression: codec of the frame chunks (``none``, ``lz4``, ``zstd``).
         selection: how ``keep`` was chosen, recorded in the store.
     """
     import cv2
@@ -72,7 +74,7 @@ def prepare_sequence(
     bar = tqdm(total=len(keep), desc=f"prepare {source.dataset}/{source.name}", unit="frame",
                disable=not progress, mininterval=1.0)
     with atomic_directory(out) as tmp:
-        writer = PreparedWriter(tmp, len(keep), size)
+        writer = PreparedWriter(tmp, len(keep), size, compression=compression)
         for i in keep:
             path = source.frames[int(i)]
             rgb = read_rgb(path)
@@ -87,7 +89,8 @@ def prepare_sequence(
             bar.update(1)
         bar.close()
         assert native is not None
-        parameters = {"size": list(size), "interpolation": interpolation, "selection": selection or {"rule": "all"}}
+        parameters = {"size": list(size), "interpolation": interpolation, "compression": compression,
+                      "selection": selection or {"rule": "all"}}
         writer.finish(
             K=scale_intrinsics(source.K, native, size),
             frame_ids=np.array([int(source.frame_ids[i]) for i in keep]),

@@ -14,6 +14,7 @@ if RAW is not None:
             root=lambda w, input: parent(input.calib, 2),
             size=SIZE,
             interpolation=PREP["interpolation"],
+            compression=PREP.get("compression", "none"),
             selection=(
                 f"--static-frames {RAW['static_frames']}"
                 if RAW["static_frames"]
@@ -30,7 +31,7 @@ if RAW is not None:
         shell:
             "orbsfm prepare kitti-raw --root {params.root} --drive {wildcards.date}_drive_{wildcards.number} "
             "--camera {wildcards.camera} {params.selection} --size {params.size} "
-            "--interpolation {params.interpolation} --out {output} > {log} 2>&1"
+            "--interpolation {params.interpolation} --compression {params.compression} --out {output} > {log} 2>&1"
 
 
 if RAW is not None:
@@ -71,6 +72,7 @@ if ODO is not None:
             camera=ODO["camera"],
             size=SIZE,
             interpolation=PREP["interpolation"],
+            compression=PREP.get("compression", "none"),
         wildcard_constraints:
             sequence=r"\d{2}",
         log:
@@ -79,7 +81,7 @@ if ODO is not None:
             ENV
         shell:
             "orbsfm prepare kitti-odometry --root {params.root} --sequence {wildcards.sequence} "
-            "--camera {params.camera} --size {params.size} --interpolation {params.interpolation} "
+            "--camera {params.camera} --size {params.size} --interpolation {params.interpolation} --compression {params.compression} "
             "--out {output} > {log} 2>&1"
 
 
@@ -96,6 +98,7 @@ if VK2 is not None:
             camera=VK2["camera"],
             size=SIZE,
             interpolation=PREP["interpolation"],
+            compression=PREP.get("compression", "none"),
         wildcard_constraints:
             scene=r"\d{2}",
         log:
@@ -104,5 +107,5 @@ if VK2 is not None:
             ENV
         shell:
             "orbsfm prepare vkitti2 --root {params.root} --scene {wildcards.scene} --condition {wildcards.condition} "
-            "--camera {params.camera} --size {params.size} --interpolation {params.interpolation} "
+            "--camera {params.camera} --size {params.size} --interpolation {params.interpolation} --compression {params.compression} "
             "--out {output} > {log} 2>&1"

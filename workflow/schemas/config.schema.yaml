@@ -112,6 +112,7 @@ properties:
     additionalProperties: false
     required: [width, height, interpolation]
     properties:
+      compression: {enum: [none, lz4, zstd], default: none, description: "codec of the frame chunks"}
       width: {type: integer, minimum: 32, maximum: 4096, multipleOf: 32}
       height: {type: integer, minimum: 32, maximum: 4096, multipleOf: 32}
       interpolation: {enum: [area, linear, cubic]}
