@@ -33,7 +33,7 @@ def test_kitti_config_placeholder_roots_are_reported_by_key(default):
 def test_unknown_key_is_named_with_the_allowed_ones(default):
     bad = copy.deepcopy(default)
     bad["prepare"]["widht"] = 832
-    with pytest.raises(ConfigError, match=r"prepare: unknown key\(s\) 'widht'; allowed: height, interpolation, width"):
+    with pytest.raises(ConfigError, match=r"prepare: unknown key\(s\) 'widht'; allowed: compression, height, interpolation, width"):
         validate_config(bad, base_dir=REPO)
 
 

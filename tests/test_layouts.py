@@ -169,3 +169,12 @@ def test_synth_all_renders_what_a_config_describes(tmp_path):
     assert len(src.frames) == 3 and read_rgb(src.frames[0]).shape == (94, 310, 3)
     assert np.allclose(src.K, rig.intrinsics((310, 94)))
     assert len(vkitti2.read_scene(syn / "vkitti2", "02", "sunset").frames) == 3
+
+
+def test_rig_and_world_agree_on_the_camera_height():
+    from orbsfm.synth import world
+
+    assert rig.CAMERA_HEIGHT_M == world.CAMERA_HEIGHT_M
+    drive = layouts.make_drive(11, 3)
+    cams = layouts.camera_poses_kitti_raw(drive, 0)
+    assert -cams[:, 1, 3] == pytest.approx(np.full(3, rig.CAMERA_HEIGHT_M), abs=0.02)  # y is down
