@@ -74,8 +74,11 @@ class PreparedWriter:
 
         self.group = zarr.open_group(str(path), mode="w")
         w, h = size
+        # write_empty_chunks: zarr otherwise scans every chunk for "all fill value"
+        # before writing it, which costs 3x the write itself
         self.rgb = self.group.create_array("rgb", shape=(n, h, w, 3), dtype="uint8", chunks=(1, h, w, 3),
-                                           compressors=_compressors(compression))
+                                           compressors=_compressors(compression),
+                                           config={"write_empty_chunks": True})
         self.n = n
         self.block = block
         self._buf: list[np.ndarray] = []
