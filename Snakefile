@@ -12,10 +12,12 @@ configfile: "config/config.yaml"
 include: "workflow/rules/common.smk"
 include: "workflow/rules/synth.smk"
 include: "workflow/rules/prepare.smk"
+include: "workflow/rules/orb.smk"
 
 
 rule all:
     input:
         prepared_stores(),
         "prepared/kitti_raw/manifest.json",
+        orb_stores(),
     default_target: True

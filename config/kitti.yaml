@@ -42,3 +42,17 @@ prepare:
   height: 256
   interpolation: area
   compression: none               # none | lz4 | zstd (frame chunks; none is fastest)
+
+# Sparse ORB per prepared frame (paper section III-C). Every value goes into
+# orb_id, the folder name under orb/: a new value makes a new cache beside the old.
+orb:
+  nfeatures: 1000
+  scale_factor: 2.0
+  nlevels: 8
+  edge_threshold: 31
+  first_level: 0
+  wta_k: 2
+  score_type: harris
+  patch_size: 31
+  fast_threshold: 20
+  gray: rgb                       # rgb (true luma) | bgr (released code: RGB fed as BGR)

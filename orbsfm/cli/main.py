@@ -92,6 +92,27 @@ def _manifest(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(module="orbsfm.cli.prepare", command="manifest")
 
 
+def _orb(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("orb", help="prepared store -> sparse ORB store (orb/{orb_id}/{dataset}/{sequence}.zarr)")
+    p.add_argument("--store", required=True, help="the prepared .zarr store")
+    p.add_argument("--out", required=True, help="the ORB .zarr store to write")
+    p.add_argument("--orb-id", help="refuse to run unless the parameters hash to this id")
+    p.add_argument("--threads", type=int, default=1, help="OpenCV threads (1 per Snakemake job)")
+    g = p.add_argument_group("ORB parameters (defaults: the paper)")
+    g.add_argument("--nfeatures", type=int, default=1000)
+    g.add_argument("--scale-factor", type=float, default=2.0)
+    g.add_argument("--nlevels", type=int, default=8)
+    g.add_argument("--edge-threshold", type=int, default=31)
+    g.add_argument("--first-level", type=int, default=0)
+    g.add_argument("--wta-k", type=int, default=2)
+    g.add_argument("--score-type", choices=["harris", "fast"], default="harris")
+    g.add_argument("--patch-size", type=int, default=31)
+    g.add_argument("--fast-threshold", type=int, default=20)
+    g.add_argument("--gray", choices=["rgb", "bgr"], default="rgb",
+                   help="rgb: true luma; bgr: the released code's RGB-fed-as-BGR conversion")
+    p.set_defaults(module="orbsfm.cli.orb")
+
+
 def _info(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("info", help="summarise prepared stores")
     p.add_argument("stores", nargs="+")
@@ -108,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"orbsfm {__version__}")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_synth, _prepare, _manifest, _info):
+    for add in (_synth, _prepare, _manifest, _orb, _info):
         add(sub)
     return parser
 

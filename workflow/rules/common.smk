@@ -5,6 +5,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(workflow.basedir)))  # the orbsfm package beside this Snakefile
 
 from orbsfm.config import validate_config
+from orbsfm.orb.params import OrbParams, orb_id
 from orbsfm.tools.sources import stage_sources
 
 # Snakemake's validate() prints jsonschema's message without the key path; ours names it.
@@ -17,6 +18,8 @@ ODO = config["datasets"].get("kitti_odometry")
 VK2 = config["datasets"].get("vkitti2")
 PREP = config["prepare"]
 SIZE = f"{PREP['width']}x{PREP['height']}"
+ORB = OrbParams.from_mapping(config["orb"])
+ORB_ID = orb_id(ORB)
 
 
 def sources(entry):
@@ -59,8 +62,9 @@ def prepared_stores():
     return out
 
 
-def raw_date(drive):
-    return drive[:10]
+def orb_stores():
+    """The sparse ORB cache of every prepared store, under the configured orb_id."""
+    return [str(Path("orb", ORB_ID, Path(p).relative_to("prepared"))) for p in prepared_stores()]
 
 
 def parent(path, levels=1):

@@ -2,7 +2,7 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 description: orbsfm workflow configuration (config/config.yaml, config/kitti.yaml)
 type: object
 additionalProperties: false
-required: [datasets, prepare]
+required: [datasets, prepare, orb]
 
 $defs:
   size:
@@ -116,3 +116,20 @@ properties:
       width: {type: integer, minimum: 32, maximum: 4096, multipleOf: 32}
       height: {type: integer, minimum: 32, maximum: 4096, multipleOf: 32}
       interpolation: {enum: [area, linear, cubic]}
+
+  orb:
+    description: OpenCV ORB settings (cv2.ORB_create); all of them form orb_id
+    type: object
+    additionalProperties: false
+    required: [nfeatures, scale_factor, nlevels, edge_threshold, first_level, wta_k, score_type, patch_size, fast_threshold, gray]
+    properties:
+      nfeatures: {type: integer, minimum: 1, maximum: 100000}
+      scale_factor: {type: number, exclusiveMinimum: 1}
+      nlevels: {type: integer, minimum: 1, maximum: 16}
+      edge_threshold: {type: integer, minimum: 0}
+      first_level: {type: integer, minimum: 0}
+      wta_k: {const: 2, description: "32 descriptor bytes of 8 bits (the 33-channel tensor)"}
+      score_type: {enum: [harris, fast]}
+      patch_size: {type: integer, minimum: 2}
+      fast_threshold: {type: integer, minimum: 0}
+      gray: {enum: [rgb, bgr], description: "rgb: true luma; bgr: the released code's quirk"}

@@ -1,0 +1,93 @@
+"""ORB extraction: prepared store -> sparse ORB store, once per parameter set."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from orbsfm.io.store import atomic_directory, open_prepared
+from orbsfm.orb.params import OrbParams, orb_id
+from orbsfm.orb.store import OrbWriter, pack
+
+log = logging.getLogger(__name__)
+
+
+def make_detector(params: OrbParams):
+    """cv2.ORB with every parameter set explicitly."""
+    import cv2
+
+    return cv2.ORB_create(
+        nfeatures=params.nfeatures,
+        scaleFactor=params.scale_factor,
+        nlevels=params.nlevels,
+        edgeThreshold=params.edge_threshold,
+        firstLevel=params.first_level,
+        WTA_K=params.wta_k,
+        scoreType=cv2.ORB_HARRIS_SCORE if params.score_type == "harris" else cv2.ORB_FAST_SCORE,
+        patchSize=params.patch_size,
+        fastThreshold=params.fast_threshold,
+    )
+
+
+def to_gray(rgb: np.ndarray, mode: str) -> np.ndarray:
+    """(H, W, 3) uint8 RGB -> (H, W) uint8 gray.
+
+    ``rgb``: the luma of the true colours. ``bgr``: what the released code
+    computes by handing an RGB array to ORB, which converts it as if it were BGR
+    (red and blue weights swapped); use it to match the authors' checkpoints.
+    """
+    import cv2
+
+    if rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise ValueError(f"rgb must be (H, W, 3), got {rgb.shape}")
+    return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY if mode == "rgb" else cv2.COLOR_BGR2GRAY)
+
+
+def detect(detector, rgb: np.ndarray, mode: str) -> tuple[list, np.ndarray | None]:
+    """Keypoints and (n, 32) descriptors of one frame, exactly as cv2 returns them."""
+    return detector.detectAndCompute(to_gray(rgb, mode), None)
+
+
+def extract_sequence(prepared: str | Path, out: str | Path, params: OrbParams, *,
+                     block: int = 64, progress: bool = True) -> dict:
+    """Write the sparse ORB store of one prepared store.
+
+    Returns:
+        summary: frames, mean and min keypoint count.
+    """
+    from tqdm import tqdm
+
+    from orbsfm.tools.provenance import provenance
+
+    src = open_prepared(prepared)
+    detector = make_detector(params)
+    n, k = len(src), params.nfeatures
+    bar = tqdm(total=n, desc=f"orb {src.attrs['dataset']}/{src.attrs['sequence']}", unit="frame",
+               disable=not progress, mininterval=1.0)
+    with atomic_directory(out) as tmp:
+        writer = OrbWriter(tmp, n, k, block=block)
+        for start in range(0, n, block):
+            frames = src.rgb[start : start + block]  # one read call per block
+            for rgb in frames:
+                kps, des = detect(detector, rgb, params.gray)
+                writer.append(*pack(kps, des, k))
+                bar.update(1)
+        bar.close()
+        prov = src.attrs.get("provenance", {})
+        writer.finish({
+            "orb_id": orb_id(params),
+            "params": asdict(params),
+            "dataset": src.attrs["dataset"],
+            "sequence": src.attrs["sequence"],
+            "size": src.attrs["size"],
+            "prepared_store": str(prepared),
+            "prepared_created_utc": prov.get("created_utc"),
+            "prepared_git_commit": prov.get("git_commit"),
+            "provenance": provenance("orb", asdict(params), {"prepared": str(prepared)}),
+        })
+    counts = writer.count
+    log.info("%s: %d frames, %.0f keypoints a frame (min %d)", out, n, counts.mean(), counts.min())
+    return {"frames": n, "mean_keypoints": float(counts.mean()), "min_keypoints": int(counts.min())}

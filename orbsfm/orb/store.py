@@ -1,0 +1,149 @@
+"""Sparse ORB stores: ``orb/{orb_id}/{dataset}/{sequence}.zarr``.
+
+Layout:
+    records  uint8 (N, K, 49)  per frame, up to K = nfeatures keypoints in the
+                               order cv2 returned them, each packed as RECORD
+                               (x, y, response, angle as float32, octave as
+                               int8, 32 descriptor bytes); slots past count are 0
+    count    int32 (N,)        keypoints in each frame
+    attrs    orb_id, params, prepared store, size, provenance, complete
+
+Packing every field of a frame into one chunk makes a 3-frame snippet one read
+call (zarr costs about a millisecond a call), and zstd makes the zero padding
+free.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from orbsfm.errors import InputError
+
+RECORD = np.dtype([("x", "<f4"), ("y", "<f4"), ("response", "<f4"), ("angle", "<f4"),
+                   ("octave", "i1"), ("descriptor", "u1", (32,))])
+RECORD_BYTES = RECORD.itemsize  # 49
+
+
+@dataclass
+class OrbFrames:
+    """Sparse ORB of n frames, padded to K keypoints.
+
+    Attributes:
+        xy: (n, K, 2) float32 pixel coordinates (cv2 KeyPoint.pt).
+        response: (n, K) float32.
+        angle: (n, K) float32 degrees.
+        octave: (n, K) int8 pyramid level.
+        descriptors: (n, K, 32) uint8.
+        count: (n,) int32 valid keypoints per frame.
+    """
+
+    xy: np.ndarray
+    response: np.ndarray
+    angle: np.ndarray
+    octave: np.ndarray
+    descriptors: np.ndarray
+    count: np.ndarray
+
+
+def pack(keypoints: list, descriptors: np.ndarray | None, k: int) -> tuple[np.ndarray, int]:
+    """cv2 keypoints + descriptors -> ((K, 49) uint8 records, count)."""
+    n = len(keypoints)
+    if n > k:
+        raise ValueError(f"{n} keypoints do not fit in {k} slots")
+    rec = np.zeros(k, dtype=RECORD)
+    if n:
+        rec["x"][:n] = [kp.pt[0] for kp in keypoints]
+        rec["y"][:n] = [kp.pt[1] for kp in keypoints]
+        rec["response"][:n] = [kp.response for kp in keypoints]
+        rec["angle"][:n] = [kp.angle for kp in keypoints]
+        rec["octave"][:n] = [kp.octave for kp in keypoints]
+        rec["descriptor"][:n] = descriptors
+    return rec.view(np.uint8).reshape(k, RECORD_BYTES), n
+
+
+def unpack(records: np.ndarray, count: np.ndarray) -> OrbFrames:
+    """(n, K, 49) uint8 records -> OrbFrames."""
+    n, k, _ = records.shape
+    rec = np.ascontiguousarray(records).view(RECORD).reshape(n, k)
+    return OrbFrames(
+        xy=np.stack([rec["x"], rec["y"]], axis=-1),
+        response=rec["response"].copy(),
+        angle=rec["angle"].copy(),
+        octave=rec["octave"].copy(),
+        descriptors=rec["descriptor"].copy(),
+        count=np.asarray(count, dtype=np.int32),
+    )
+
+
+class OrbWriter:
+    """Fill an ORB store frame by frame (inside ``atomic_directory``)."""
+
+    def __init__(self, path: Path, n: int, k: int, block: int = 64) -> None:
+        import zarr
+        from zarr.codecs import ZstdCodec
+
+        self.group = zarr.open_group(str(path), mode="w")
+        self.records = self.group.create_array("records", shape=(n, k, RECORD_BYTES), dtype="uint8",
+                                               chunks=(1, k, RECORD_BYTES), compressors=ZstdCodec(level=3),
+                                               config={"write_empty_chunks": True})
+        self.count = np.zeros(n, dtype=np.int32)
+        self.k, self.n, self.block = k, n, block
+        self._buf: list[np.ndarray] = []
+        self._next = 0
+
+    def append(self, records: np.ndarray, count: int) -> None:
+        self.count[self._next + len(self._buf)] = count
+        self._buf.append(records)
+        if len(self._buf) == self.block:
+            self._flush()
+
+    def _flush(self) -> None:
+        if self._buf:
+            self.records[self._next : self._next + len(self._buf)] = np.stack(self._buf)
+            self._next += len(self._buf)
+            self._buf = []
+
+    def finish(self, attrs: dict[str, Any]) -> None:
+        self._flush()
+        if self._next != self.n:
+            raise RuntimeError(f"wrote {self._next} of {self.n} frames")
+        self.group.create_array("count", data=self.count)
+        self.group.attrs.update(attrs)
+        self.group.attrs["complete"] = True
+
+
+@dataclass
+class OrbSequence:
+    """An opened ORB store; ``frames(i, j)`` reads frames i..j-1 in one call."""
+
+    path: Path
+    records: Any
+    count: np.ndarray
+    attrs: dict[str, Any]
+
+    def __len__(self) -> int:
+        return int(self.records.shape[0])
+
+    @property
+    def max_keypoints(self) -> int:
+        return int(self.records.shape[1])
+
+    def frames(self, start: int, stop: int) -> OrbFrames:
+        return unpack(self.records[start:stop], self.count[start:stop])
+
+
+def open_orb(path: str | Path) -> OrbSequence:
+    import zarr
+
+    path = Path(path)
+    if not path.is_dir():
+        raise InputError(path, "ORB store does not exist")
+    g = zarr.open_group(str(path), mode="r")
+    attrs = dict(g.attrs)
+    if not attrs.get("complete"):
+        raise InputError(path, "ORB store is incomplete (its writer did not finish)")
+    return OrbSequence(path=path, records=g["records"], count=g["count"][:], attrs=attrs)
