@@ -33,25 +33,38 @@ TINY = {
         "kitti_odometry": {"root": "data/synthetic/kitti_odometry", "sequences": ["00"], "camera": 2},
         "vkitti2": {"root": "data/synthetic/vkitti2", "scenes": ["01"], "conditions": ["clone", "fog"], "camera": 0},
     },
-    "prepare": {"width": 256, "height": 96, "interpolation": "area"},
+    "prepare": {"width": 256, "height": 128, "interpolation": "area"},
+    "orb": {"nfeatures": 1000, "scale_factor": 2.0, "nlevels": 8, "edge_threshold": 31, "first_level": 0,
+            "wta_k": 2, "score_type": "harris", "patch_size": 31, "fast_threshold": 20, "gray": "rgb"},
 }
+ORB_ID = "c19566eee6"  # the default ORB parameters (tests/test_orb.py pins it)
 
 
-def snakemake(workdir: Path, *args: str) -> subprocess.CompletedProcess:
+def snakemake(workdir: Path, *args: str, config: str = "tiny.yaml") -> subprocess.CompletedProcess:
     cmd = [sys.executable, "-m", "snakemake", "-s", str(workdir / "Snakefile"), "-d", str(workdir),
-           "--configfile", str(workdir / "config" / "tiny.yaml"), *args]
+           "--configfile", str(workdir / "config" / config), *args]
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
     return subprocess.run(cmd, capture_output=True, text=True, env=env)
 
 
-def planned(workdir: Path) -> dict[str, int]:
-    """Jobs a dry run would execute, by rule."""
-    res = snakemake(workdir, "-n", "--quiet", "rules")
+def planned(workdir: Path, changes: dict | None = None) -> dict[str, int]:
+    """Jobs a dry run would execute, by rule (with ``changes`` merged into the config)."""
+    config = "tiny.yaml"
+    if changes:
+        cfg = yaml.safe_load((workdir / "config" / "tiny.yaml").read_text())
+        for keys, value in changes.items():
+            node = cfg
+            for k in keys[:-1]:
+                node = node[k]
+            node[keys[-1]] = value
+        (workdir / "config" / "changed.yaml").write_text(yaml.safe_dump(cfg))
+        config = "changed.yaml"
+    res = snakemake(workdir, "-n", "--quiet", "rules", config=config)
     assert res.returncode == 0, res.stderr
     counts = {}
     for line in res.stdout.splitlines():
         parts = line.split()
-        if len(parts) == 2 and parts[1].isdigit() and parts[0] not in ("total", "job"):
+        if len(parts) == 2 and parts[1].isdigit() and parts[0] not in ("total", "job", "all"):
             counts[parts[0]] = int(parts[1])
     return counts
 
@@ -75,12 +88,34 @@ def test_dag_builds_every_prepared_store(workdir):
                       "2011_09_26_drive_0005_02.zarr", "2011_09_26_drive_0005_03.zarr",
                       "Scene01_clone.zarr", "Scene01_fog.zarr"]
     p = open_prepared(workdir / "prepared" / "vkitti2" / "Scene01_fog.zarr")
-    assert p.rgb.shape == (5, 96, 256, 3) and p.attrs["original_size"] == [621, 188]
+    assert p.rgb.shape == (5, 128, 256, 3) and p.attrs["original_size"] == [621, 188]
     # the Eigen test drive 0002 is never rendered, let alone prepared
     assert not (workdir / "data" / "synthetic" / "kitti_raw" / "2011_09_26" / "2011_09_26_drive_0002_sync").exists()
     for log in ("synth/kitti_raw/2011_09_26_drive_0001.log", "prepare/kitti_raw/manifest.log",
                 "prepare/vkitti2/Scene01_fog.log"):
         assert (workdir / "logs" / log).is_file(), log
+
+
+def test_dag_builds_an_orb_store_for_every_prepared_store(workdir):
+    from orbsfm.orb.store import open_orb
+
+    prepared = sorted(p.relative_to(workdir / "prepared") for p in (workdir / "prepared").glob("*/*.zarr"))
+    orb = sorted(p.relative_to(workdir / "orb" / ORB_ID) for p in (workdir / "orb" / ORB_ID).glob("*/*.zarr"))
+    assert orb == prepared and len(orb) == 7
+    o = open_orb(workdir / "orb" / ORB_ID / "kitti_odometry" / "00.zarr")
+    assert len(o) == 5 and o.count.min() > 50 and o.attrs["orb_id"] == ORB_ID
+
+
+def test_a_training_side_change_schedules_no_orb_job(workdir):
+    """The split seed feeds the training manifest only: ORB and preparation stay."""
+    assert planned(workdir, {("datasets", "kitti_raw", "split_seed"): 1}) == {"kitti_raw_manifest": 1}
+
+
+def test_an_orb_change_makes_a_new_cache_beside_the_old(workdir):
+    jobs = planned(workdir, {("orb", "nfeatures"): 500})
+    assert jobs == {"orb": 7}
+    res = snakemake(workdir, "-n", config="changed.yaml")
+    assert "orb/" + ORB_ID not in res.stdout and res.stdout.count("orb/") >= 7
 
 
 def test_manifest_splits_by_drive(workdir):
@@ -111,6 +146,7 @@ def test_editing_a_prepare_module_reruns_preparation_only(workdir):
     undo()
     assert jobs.get("prepare_kitti_raw") == 4 and jobs.get("prepare_vkitti2") == 2
     assert jobs.get("prepare_kitti_odometry") == 1 and jobs.get("kitti_raw_manifest") == 1
+    assert jobs.get("orb") == 7  # downstream of every prepared store
     assert not any(rule.startswith("synth") for rule in jobs)
     assert planned(workdir) == {}  # undone: the checksum matches again
 
@@ -121,6 +157,13 @@ def test_editing_a_shared_module_reruns_every_stage_that_imports_it(workdir):
     undo()
     assert jobs.get("synth_kitti_raw_drive") == 2 and jobs.get("synth_vkitti2") == 1
     assert jobs.get("prepare_kitti_raw") == 4
+
+
+def test_editing_the_orb_stage_reruns_orb_only(workdir):
+    undo = _edit(workdir, "orbsfm/orb/extract.py")
+    jobs = planned(workdir)
+    undo()
+    assert jobs == {"orb": 7}
 
 
 def test_editing_the_renderer_reruns_synth_and_what_follows(workdir):

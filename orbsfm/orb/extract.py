@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from orbsfm.errors import InputError
 from orbsfm.io.store import atomic_directory, open_prepared
 from orbsfm.orb.params import OrbParams, orb_id
 from orbsfm.orb.store import OrbWriter, pack
@@ -63,6 +64,11 @@ def extract_sequence(prepared: str | Path, out: str | Path, params: OrbParams, *
     from orbsfm.tools.provenance import provenance
 
     src = open_prepared(prepared)
+    w, h = src.size
+    smallest = min(w, h) / params.scale_factor ** (params.nlevels - 1 + params.first_level)
+    if smallest < 1:  # OpenCV would fail an assertion deep in its pyramid code
+        raise InputError(Path(prepared), f"frames of {w}x{h} are too small for {params.nlevels} ORB levels "
+                                         f"at scale factor {params.scale_factor}; lower nlevels")
     detector = make_detector(params)
     n, k = len(src), params.nfeatures
     bar = tqdm(total=n, desc=f"orb {src.attrs['dataset']}/{src.attrs['sequence']}", unit="frame",

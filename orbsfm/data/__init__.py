@@ -1,0 +1,1 @@
+"""What training and evaluation read: snippets from the prepared and ORB stores."""
