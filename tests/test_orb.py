@@ -228,3 +228,14 @@ def test_orb_cli_refuses_a_mismatched_id_and_an_incomplete_store(prepared_synthe
     assert not (tmp_path / "o.zarr").exists()
     res = run("--store", tmp_path / "missing.zarr", "--out", tmp_path / "o.zarr")
     assert res.returncode == 2 and f"{tmp_path / 'missing.zarr'}: prepared store does not exist" in res.stderr
+
+
+@pytest.mark.parametrize("flag", [1.0, 1 / 255])
+def test_uint8_maps_are_255_times_the_float_map(flag):
+    rng = np.random.default_rng(5)
+    xy = torch.tensor(rng.uniform(0, 30, (2, 80, 2)), dtype=torch.float32)
+    desc = torch.randint(0, 256, (2, 80, 32), dtype=torch.uint8)
+    resp, count = torch.rand(2, 80), torch.tensor([80, 33])
+    f = densify(xy, desc, resp, count, 31, 31, flag_value=flag)
+    u = densify(xy, desc, resp, count, 31, 31, flag_value=flag, dtype=torch.uint8)
+    assert u.dtype == torch.uint8 and torch.equal(u.float() / 255, f)

@@ -56,8 +56,9 @@ def test_dense_option_matches_densifying_later(stores):
     sparse = SnippetDataset(*stores)[0]
     dense = SnippetDataset(*stores, dense=True)[0]
     want = densify(sparse["orb_xy"], sparse["orb_descriptors"], sparse["orb_response"], sparse["orb_count"], 128, 416)
-    assert torch.equal(dense["orb"], want) and dense["orb"].shape == (3, 33, 128, 416)
-    assert (dense["orb"][:, 0] == 1).sum() > 0
+    assert dense["orb"].dtype == torch.uint8 and dense["orb"].shape == (3, 33, 128, 416)
+    assert torch.equal(dense["orb"].float() / 255, want)
+    assert (want[:, 0] == 1).sum() > 0
 
 
 def test_dataloader_workers_open_their_own_stores(stores):

@@ -12,7 +12,9 @@ Batch dictionary (after default collation, B samples, L frames, K keypoints):
     orb_response     (B, L, K) float32
     orb_descriptors  (B, L, K, 32) uint8
     orb_count        (B, L) int64
-    orb              (B, L, 33, H, W) float32, only with ``dense=True``
+    orb              (B, L, 33, H, W) uint8 = 255 x the paper's map, only with
+                     ``dense=True`` (exact, 4x lighter between processes than
+                     float; ``.float() / 255`` on the device gives the map)
     poses            (B, L, 4, 4) float64 camera-to-world, only with ground truth
     index            (B,) int64 snippet index; frame_ids (B, L) int64
 """
@@ -115,5 +117,5 @@ class SnippetDataset(_Base):
 
                 h, w = rgb.shape[-2:]
                 sample["orb"] = densify(sample["orb_xy"], sample["orb_descriptors"], sample["orb_response"],
-                                        sample["orb_count"], h, w, **self.densify_options)
+                                        sample["orb_count"], h, w, dtype=torch.uint8, **self.densify_options)
         return sample

@@ -58,8 +58,13 @@ def densify(
         count: (B,) integer: keypoints ``0..count-1`` of each frame are valid.
         height, width: map size (the frame's stored size).
 
+        dtype: float dtype of the map (default float32), or ``torch.uint8`` for
+            the same map times 255 (flag round(255 flag_value), descriptor bytes as
+            they are): exact, 4x smaller to ship from DataLoader workers; divide by
+            255 on the device.
+
     Returns:
-        (B, 33, height, width) on ``xy``'s device, ``dtype`` (default float32).
+        (B, 33, height, width) on ``xy``'s device.
     """
     import torch
 
@@ -98,8 +103,12 @@ def densify(
     lin_w = lin[winners]
     b_w, p_w = lin_w // (height * width), lin_w % (height * width)
     values = torch.empty(len(winners), CHANNELS, device=device, dtype=dtype)
-    values[:, 0] = flag_value
-    values[:, 1:] = descriptors[valid][winners].to(dtype) / 255.0
+    if dtype == torch.uint8:
+        values[:, 0] = round(flag_value * 255)
+        values[:, 1:] = descriptors[valid][winners]
+    else:
+        values[:, 0] = flag_value
+        values[:, 1:] = descriptors[valid][winners].to(dtype) / 255.0
     channels = torch.arange(CHANNELS, device=device)
     out[b_w[:, None], channels[None, :], p_w[:, None]] = values  # unique indices: deterministic
     return out.view(b, CHANNELS, height, width)
