@@ -9,7 +9,8 @@ then measures, each against its baseline in the same run:
 1. extraction per core: ``orbsfm.orb.extract.extract_sequence`` (read store,
    ORB, pack, write store) vs a bare loop of cv2 gray + detectAndCompute over
    the same frames already in memory;
-2. two ``orbsfm orb`` processes on two cores vs one;
+2. two ``orbsfm orb`` processes on two cores vs one, beside the same for two
+   bare in-memory ORB loops (what the machine itself allows);
 3. store bytes per frame at the default (about 780 keypoints fit at 256 px) and
    at 1000 keypoints (scale factor 1.2, which fills all 1000);
 4. training samples (3 frames, RGB + 33-channel ORB as tensors) from the cache
@@ -120,6 +121,20 @@ def main() -> None:
         t2 = statistics.median([jobs(2) for _ in range(3)])
         res["one_job_s"], res["two_jobs_s"] = round(t1, 2), round(t2, 2)
         res["two_job_speedup"] = round(2 * t1 / t2, 3)
+        # the machine's own ceiling: the bare in-memory ORB loop, one process vs two
+        np.save(tmp / "frames.npy", frames)
+        bare_code = ("import sys, cv2, numpy as np; cv2.setNumThreads(1); f = np.load(sys.argv[1]); "
+                     "o = cv2.ORB_create(nfeatures=1000, scaleFactor=2.0); "
+                     "[o.detectAndCompute(cv2.cvtColor(x, cv2.COLOR_RGB2GRAY), None) for x in f]")
+
+        def bare_jobs(k: int) -> float:
+            t = time.perf_counter()
+            procs = [subprocess.Popen([sys.executable, "-c", bare_code, str(tmp / "frames.npy")]) for _ in range(k)]
+            assert all(p.wait() == 0 for p in procs)
+            return time.perf_counter() - t
+        b1 = statistics.median([bare_jobs(1) for _ in range(3)])
+        b2 = statistics.median([bare_jobs(2) for _ in range(3)])
+        res["bare_two_process_speedup"] = round(2 * b1 / b2, 3)
 
         # 3. store size per frame
         def size_of(p: Path) -> float:
