@@ -122,10 +122,10 @@ def main() -> None:
         res["one_job_s"], res["two_jobs_s"] = round(t1, 2), round(t2, 2)
         res["two_job_speedup"] = round(2 * t1 / t2, 3)
         # the machine's own ceiling: the bare in-memory ORB loop, one process vs two
-        np.save(tmp / "frames.npy", frames)
+        np.save(tmp / "frames.npy", frames60)  # 60 frames, looped over: as many detections as a job
         bare_code = ("import sys, cv2, numpy as np; cv2.setNumThreads(1); f = np.load(sys.argv[1]); "
                      "o = cv2.ORB_create(nfeatures=1000, scaleFactor=2.0); "
-                     "[o.detectAndCompute(cv2.cvtColor(x, cv2.COLOR_RGB2GRAY), None) for x in f]")
+                     f"[o.detectAndCompute(cv2.cvtColor(f[i % 60], cv2.COLOR_RGB2GRAY), None) for i in range({args.frames})]")
 
         def bare_jobs(k: int) -> float:
             t = time.perf_counter()
