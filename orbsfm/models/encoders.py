@@ -1,0 +1,164 @@
+"""ResNet encoders returning the five feature maps used by the decoders.
+
+As in monodepth2 / SC-SfMLearner (``networks/resnet_encoder.py``): a torchvision
+ResNet built with ``weights=None`` (nothing is ever downloaded), its first conv
+widened to ``in_channels`` when several frames (or ORB maps) are stacked, and
+its pooling/classifier head removed. ImageNet initialisation comes only from a
+local torchvision state-dict file.
+
+The encoder does not normalise its input: like SC-SfMLearner, feed it images
+already normalised by the data pipeline (e.g. ``(x - 0.45) / 0.225``).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import torch
+import torchvision
+from torch import nn
+
+# torchvision constructor and channels of [relu(bn1(conv1)), layer1, ..., layer4]
+_RESNETS = {
+    18: ("resnet18", [64, 64, 128, 256, 512]),
+    34: ("resnet34", [64, 64, 128, 256, 512]),
+    50: ("resnet50", [64, 256, 512, 1024, 2048]),
+    101: ("resnet101", [64, 256, 512, 1024, 2048]),
+    152: ("resnet152", [64, 256, 512, 1024, 2048]),
+}
+
+
+class ResNetEncoder(nn.Module):
+    """A torchvision ResNet without ``avgpool``/``fc``, returning 5 feature maps.
+
+    Submodules keep torchvision's names (``conv1``, ``bn1``, ``layer1`` ...), so
+    a torchvision state dict (minus ``fc.*``) loads directly.
+
+    Args:
+        depth: 18, 34, 50, 101 or 152.
+        in_channels: channels of the input (3 per stacked RGB frame).
+
+    Attributes:
+        num_ch_enc: channels of the 5 outputs, ``[64, 64, 128, 256, 512]`` for
+            ResNet-18/34, ``[64, 256, 512, 1024, 2048]`` for ResNet-50/101/152.
+    """
+
+    def __init__(self, depth: int, in_channels: int) -> None:
+        super().__init__()
+        if depth not in _RESNETS:
+            raise ValueError(f"ResNet depth must be one of {sorted(_RESNETS)}, got {depth!r}")
+        if not isinstance(in_channels, int) or in_channels < 1:
+            raise ValueError(f"in_channels must be a positive int, got {in_channels!r}")
+        name, num_ch_enc = _RESNETS[depth]
+        net = getattr(torchvision.models, name)(weights=None)
+        if in_channels != 3:
+            conv1 = nn.Conv2d(in_channels, 64, kernel_size=7, stride=2, padding=3, bias=False)
+            nn.init.kaiming_normal_(conv1.weight, mode="fan_out", nonlinearity="relu")  # torchvision's init
+            net.conv1 = conv1
+        self.depth = depth
+        self.in_channels = in_channels
+        self.num_ch_enc = list(num_ch_enc)
+        self.conv1 = net.conv1
+        self.bn1 = net.bn1
+        self.relu = net.relu
+        self.maxpool = net.maxpool
+        self.layer1 = net.layer1
+        self.layer2 = net.layer2
+        self.layer3 = net.layer3
+        self.layer4 = net.layer4
+
+    def forward(self, x: torch.Tensor) -> list[torch.Tensor]:
+        """Feature pyramid of ``x``.
+
+        Args:
+            x: (B, in_channels, H, W).
+
+        Returns:
+            5 maps: relu(bn1(conv1(x))) (B, 64, H/2, W/2), layer1 (B, c1, H/4, W/4),
+            layer2 (B, c2, H/8, W/8), layer3 (B, c3, H/16, W/16),
+            layer4 (B, c4, H/32, W/32), channels ``num_ch_enc`` (sizes rounded up).
+        """
+        if x.dim() != 4 or x.shape[1] != self.in_channels:
+            raise ValueError(
+                f"ResNet-{self.depth} encoder expects x: (B, {self.in_channels}, H, W), got {tuple(x.shape)}"
+            )
+        f0 = self.relu(self.bn1(self.conv1(x)))
+        f1 = self.layer1(self.maxpool(f0))
+        f2 = self.layer2(f1)
+        f3 = self.layer3(f2)
+        f4 = self.layer4(f3)
+        return [f0, f1, f2, f3, f4]
+
+
+def tile_first_conv(weight: torch.Tensor, in_channels: int) -> torch.Tensor:
+    """Widen RGB conv filters to ``in_channels`` as monodepth2 does for stacked frames.
+
+    The 3 RGB filters are repeated along the input-channel axis (cut to
+    ``in_channels`` when it is not a multiple of 3) and divided by
+    ``in_channels / 3`` so the response to identical stacked frames is unchanged.
+
+    Args:
+        weight: (C_out, 3, k, k) ImageNet filters.
+        in_channels: number of input channels wanted.
+
+    Returns:
+        (C_out, in_channels, k, k).
+    """
+    if weight.dim() != 4 or weight.shape[1] != 3:
+        raise ValueError(f"first-conv weight must be (C_out, 3, k, k), got {tuple(weight.shape)}")
+    reps = math.ceil(in_channels / 3)
+    tiled = torch.cat([weight] * reps, dim=1)[:, :in_channels]
+    return tiled / (in_channels / 3)
+
+
+def load_imagenet(encoder: ResNetEncoder, path: str | Path) -> None:
+    """Initialise ``encoder`` in place from a local torchvision ResNet state dict.
+
+    ``fc.*`` entries are ignored; missing ``num_batches_tracked`` buffers are
+    tolerated (older torchvision files lack them); ``conv1.weight`` is tiled by
+    :func:`tile_first_conv` when ``encoder.in_channels != 3``. Any other missing
+    key or shape mismatch raises ``ValueError`` naming the file.
+    """
+    path = Path(path)
+    loaded = torch.load(path, map_location="cpu", weights_only=True)
+    if not isinstance(loaded, dict):
+        raise ValueError(f"{path}: expected a torchvision state dict, got {type(loaded).__name__}")
+    state = encoder.state_dict()
+    missing = [k for k in state if k not in loaded and not k.endswith("num_batches_tracked")]
+    if missing:
+        raise ValueError(
+            f"{path}: not a ResNet-{encoder.depth} state dict, missing {len(missing)} keys, e.g. {missing[:3]}"
+        )
+    for key in state:
+        if key not in loaded:
+            continue
+        value = loaded[key]
+        if key == "conv1.weight" and encoder.in_channels != 3:
+            value = tile_first_conv(value, encoder.in_channels)
+        if value.shape != state[key].shape:
+            raise ValueError(
+                f"{path}: {key} has shape {tuple(value.shape)}, ResNet-{encoder.depth} needs {tuple(state[key].shape)}"
+            )
+        state[key] = value
+    encoder.load_state_dict(state)
+
+
+def resnet_encoder(depth: int, in_channels: int, pretrained_path: str | Path | None = None) -> ResNetEncoder:
+    """A :class:`ResNetEncoder`, optionally ImageNet-initialised from a local file.
+
+    Args:
+        depth: 18 or 50 (34, 101, 152 also work).
+        in_channels: input channels; 3 per stacked RGB frame.
+        pretrained_path: a torchvision ResNet state dict of the same depth
+            (``torch.save(resnetXX(weights=...).state_dict(), path)``), read with
+            ``torch.load(path, weights_only=True)``; None keeps torchvision's
+            random initialisation.
+
+    Returns:
+        the encoder; ``forward(x: (B, in_channels, H, W))`` returns 5 maps.
+    """
+    encoder = ResNetEncoder(depth, in_channels)
+    if pretrained_path is not None:
+        load_imagenet(encoder, pretrained_path)
+    return encoder

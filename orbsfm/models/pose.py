@@ -1,0 +1,289 @@
+"""Pose networks of ORB-SfMLearner: a shared decoder and three encoders.
+
+Inputs, for a target frame t and a source frame s (all normalised, same H, W):
+
+* ``rgb_pair``: (B, 6, H, W) = ``[rgb_t (3), rgb_s (3)]``.
+* ``orb_pair``: (B, 66, H, W) = ``[orb_t (33), orb_s (33)]``, each the
+  33-channel map of :mod:`orbsfm.orb.dense` (keypoint flag, 32 descriptor bytes).
+
+Every network returns (B, 6) = ``[tx, ty, tz, rx, ry, rz]``, translation then
+rotation parameters of the motion between the two frames; which frame maps to
+which and the rotation parametrisation (SC-SfMLearner: Euler angles) are fixed
+by the geometry that turns the vector into a matrix, not here. All share the
+call signature ``net(rgb_pair, orb_pair)``; the baseline ignores ``orb_pair``.
+
+* :class:`PoseNetBaseline`: ResNet-18 on ``rgb_pair`` (SC-SfMLearner).
+* :class:`PoseNetConcat`: ResNet-18 on the 72 channels
+  ``[rgb_t (3), rgb_s (3), orb_t (33), orb_s (33)]`` = ``cat([rgb_pair, orb_pair], 1)``.
+* :class:`PoseNetAttention`: ResNet-18 on ``rgb_pair`` and ResNet-18 on
+  ``orb_pair``, cross-attention with queries from ORB and keys/values from RGB
+  on the layer-4 maps, decoder on [RGB layer-4, attention output].
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from orbsfm.models.encoders import resnet_encoder
+
+RGB_CHANNELS = 3
+ORB_CHANNELS = 33
+POSE_SCALE = 0.01
+
+
+class PoseDecoder(nn.Module):
+    """SC-SfMLearner's pose decoder over one or more layer-4 maps.
+
+    Per input a 1x1 conv ``in_channels -> 256`` + ReLU (one conv per input;
+    with one input this is monodepth2's ``squeeze``), concatenation, then
+    3x3 conv ``256 * num_inputs -> 256`` + ReLU, 3x3 conv ``256 -> 256`` + ReLU,
+    1x1 conv ``256 -> 6``, spatial mean, times 0.01.
+
+    Args:
+        num_inputs: number of feature maps the forward takes.
+        in_channels: channels of each map (512 for ResNet-18).
+    """
+
+    def __init__(self, num_inputs: int = 1, in_channels: int = 512) -> None:
+        super().__init__()
+        if num_inputs < 1:
+            raise ValueError(f"num_inputs must be >= 1, got {num_inputs}")
+        self.num_inputs = num_inputs
+        self.in_channels = in_channels
+        self.squeeze = nn.ModuleList([nn.Conv2d(in_channels, 256, kernel_size=1) for _ in range(num_inputs)])
+        self.pose0 = nn.Conv2d(256 * num_inputs, 256, kernel_size=3, padding=1)
+        self.pose1 = nn.Conv2d(256, 256, kernel_size=3, padding=1)
+        self.pose2 = nn.Conv2d(256, 6, kernel_size=1)
+        self.relu = nn.ReLU()
+
+    def forward(self, features: Sequence[torch.Tensor]) -> torch.Tensor:
+        """Pose from feature maps.
+
+        Args:
+            features: ``num_inputs`` maps, each (B, in_channels, h, w), same shape.
+
+        Returns:
+            (B, 6) = 0.01 * spatial mean of the last conv: [tx, ty, tz, rx, ry, rz].
+        """
+        if len(features) != self.num_inputs:
+            raise ValueError(f"PoseDecoder expects {self.num_inputs} feature maps, got {len(features)}")
+        first = features[0]
+        for f in features:
+            if f.dim() != 4 or f.shape[1] != self.in_channels or f.shape != first.shape:
+                raise ValueError(
+                    f"PoseDecoder expects {self.num_inputs} maps of shape (B, {self.in_channels}, h, w), "
+                    f"all equal, got {[tuple(g.shape) for g in features]}"
+                )
+        x = torch.cat([self.relu(conv(f)) for conv, f in zip(self.squeeze, features)], dim=1)
+        x = self.relu(self.pose0(x))
+        x = self.relu(self.pose1(x))
+        x = self.pose2(x)
+        return POSE_SCALE * x.mean(dim=(2, 3))
+
+
+def _check_pair(name: str, x: torch.Tensor, channels: int, what: str) -> None:
+    if x.dim() != 4 or x.shape[1] != channels:
+        raise ValueError(f"{name} expects {what}: (B, {channels}, H, W), got {tuple(x.shape)}")
+
+
+def _check_same_size(name: str, rgb_pair: torch.Tensor, orb_pair: torch.Tensor) -> None:
+    if rgb_pair.shape[0] != orb_pair.shape[0] or rgb_pair.shape[2:] != orb_pair.shape[2:]:
+        raise ValueError(
+            f"{name} expects rgb_pair (B, 6, H, W) and orb_pair (B, 66, H, W) with the same B, H, W, "
+            f"got {tuple(rgb_pair.shape)} and {tuple(orb_pair.shape)}"
+        )
+
+
+class PoseNetBaseline(nn.Module):
+    """SC-SfMLearner's PoseResNet: ResNet-18 on two stacked RGB frames.
+
+    Args:
+        pretrained_path: local torchvision ResNet-18 state dict; conv1 is tiled
+            to 6 channels and halved.
+    """
+
+    uses_orb = False
+
+    def __init__(self, pretrained_path: str | Path | None = None) -> None:
+        super().__init__()
+        self.encoder = resnet_encoder(18, 2 * RGB_CHANNELS, pretrained_path)
+        self.decoder = PoseDecoder(num_inputs=1, in_channels=self.encoder.num_ch_enc[-1])
+
+    def forward(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None = None) -> torch.Tensor:
+        """Relative pose of the pair.
+
+        Args:
+            rgb_pair: (B, 6, H, W) = [rgb_t, rgb_s].
+            orb_pair: ignored (accepted so all pose networks share a signature).
+
+        Returns:
+            (B, 6) = [tx, ty, tz, rx, ry, rz].
+        """
+        _check_pair("PoseNetBaseline", rgb_pair, 2 * RGB_CHANNELS, "rgb_pair")
+        return self.decoder([self.encoder(rgb_pair)[-1]])
+
+
+class PoseNetConcat(nn.Module):
+    """ResNet-18 on RGB and ORB of both frames stacked as 72 input channels.
+
+    Channel order: ``[rgb_t (3), rgb_s (3), orb_t (33), orb_s (33)]``.
+
+    Args:
+        pretrained_path: local torchvision ResNet-18 state dict; conv1 is tiled
+            to 72 channels and divided by 24.
+    """
+
+    uses_orb = True
+    in_channels = 2 * RGB_CHANNELS + 2 * ORB_CHANNELS
+
+    def __init__(self, pretrained_path: str | Path | None = None) -> None:
+        super().__init__()
+        self.encoder = resnet_encoder(18, self.in_channels, pretrained_path)
+        self.decoder = PoseDecoder(num_inputs=1, in_channels=self.encoder.num_ch_enc[-1])
+
+    def forward(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor) -> torch.Tensor:
+        """Relative pose of the pair.
+
+        Args:
+            rgb_pair: (B, 6, H, W) = [rgb_t, rgb_s].
+            orb_pair: (B, 66, H, W) = [orb_t, orb_s].
+
+        Returns:
+            (B, 6) = [tx, ty, tz, rx, ry, rz].
+        """
+        _check_pair("PoseNetConcat", rgb_pair, 2 * RGB_CHANNELS, "rgb_pair")
+        _check_pair("PoseNetConcat", orb_pair, 2 * ORB_CHANNELS, "orb_pair")
+        _check_same_size("PoseNetConcat", rgb_pair, orb_pair)
+        x = torch.cat([rgb_pair, orb_pair], dim=1)  # (B, 72, H, W)
+        return self.decoder([self.encoder(x)[-1]])
+
+
+class CrossAttention(nn.Module):
+    """Multi-head cross-attention on layer-4 maps, queries from ORB, keys/values from RGB.
+
+    ``q_map = reduce_orb(orb)``, ``kv_map = reduce_rgb(rgb)`` (1x1 convs
+    ``512 -> 128``; one shared conv for K and V), flattened to h*w tokens;
+    ``Q, K, V = q(q_map), k(kv_map), v(kv_map)`` (Linear ``128 -> 128``);
+    ``heads`` heads of ``128 / heads`` dims; ``softmax(Q K^T / sqrt(d))`` over
+    the keys; the heads are joined back to (B, 128, h, w) and expanded by a 1x1
+    conv ``128 -> 512``. No residual, normalisation or positional encoding.
+
+    Args:
+        channels: channels of the input maps and of the output (512).
+        dim: attention width (128).
+        heads: number of heads (8).
+    """
+
+    def __init__(self, channels: int = 512, dim: int = 128, heads: int = 8) -> None:
+        super().__init__()
+        if dim % heads:
+            raise ValueError(f"dim ({dim}) must be a multiple of heads ({heads})")
+        self.channels = channels
+        self.dim = dim
+        self.heads = heads
+        self.head_dim = dim // heads
+        self.reduce_orb = nn.Conv2d(channels, dim, kernel_size=1)
+        self.reduce_rgb = nn.Conv2d(channels, dim, kernel_size=1)
+        self.q = nn.Linear(dim, dim)
+        self.k = nn.Linear(dim, dim)
+        self.v = nn.Linear(dim, dim)
+        self.expand = nn.Conv2d(dim, channels, kernel_size=1)
+
+    def forward(self, orb: torch.Tensor, rgb: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Attend from ORB positions to RGB positions.
+
+        Args:
+            orb: (B, 512, h, w) ORB layer-4 map (queries).
+            rgb: (B, 512, h, w) RGB layer-4 map (keys and values).
+
+        Returns:
+            out (B, 512, h, w) and weights (B, heads, h*w, h*w), each row
+            (query) summing to 1 over the keys.
+        """
+        if orb.dim() != 4 or orb.shape[1] != self.channels or orb.shape != rgb.shape:
+            raise ValueError(
+                f"CrossAttention expects orb and rgb: (B, {self.channels}, h, w), same shape, "
+                f"got {tuple(orb.shape)} and {tuple(rgb.shape)}"
+            )
+        b, _, h, w = orb.shape
+        q_tokens = self.reduce_orb(orb).flatten(2).transpose(1, 2)  # (B, hw, dim)
+        kv_tokens = self.reduce_rgb(rgb).flatten(2).transpose(1, 2)  # (B, hw, dim)
+
+        def split(t: torch.Tensor) -> torch.Tensor:  # (B, hw, dim) -> (B, heads, hw, head_dim)
+            return t.reshape(b, h * w, self.heads, self.head_dim).transpose(1, 2)
+
+        q, k, v = split(self.q(q_tokens)), split(self.k(kv_tokens)), split(self.v(kv_tokens))
+        weights = torch.softmax(q @ k.transpose(-2, -1) / math.sqrt(self.head_dim), dim=-1)
+        out = (weights @ v).transpose(1, 2).reshape(b, h * w, self.dim)  # (B, hw, dim)
+        out = out.transpose(1, 2).reshape(b, self.dim, h, w)
+        return self.expand(out), weights
+
+
+class PoseNetAttention(nn.Module):
+    """ORB-SfMLearner's pose network: RGB and ORB encoders joined by cross-attention.
+
+    RGB ResNet-18 (6 ch) and ORB ResNet-18 (66 ch); :class:`CrossAttention` on
+    their layer-4 maps (B, 512, H/32, W/32) with Q from ORB and K, V from RGB;
+    a :class:`PoseDecoder` with two inputs: [RGB layer-4, attention output].
+
+    Args:
+        pretrained_path: local torchvision ResNet-18 state dict for both
+            encoders (conv1 tiled and divided by 2 and by 22).
+    """
+
+    uses_orb = True
+
+    def __init__(self, pretrained_path: str | Path | None = None) -> None:
+        super().__init__()
+        self.rgb_encoder = resnet_encoder(18, 2 * RGB_CHANNELS, pretrained_path)
+        self.orb_encoder = resnet_encoder(18, 2 * ORB_CHANNELS, pretrained_path)
+        c = self.rgb_encoder.num_ch_enc[-1]
+        self.attention = CrossAttention(channels=c, dim=128, heads=8)
+        self.decoder = PoseDecoder(num_inputs=2, in_channels=c)
+
+    def forward(
+        self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor, return_attention: bool = False
+    ) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
+        """Relative pose of the pair.
+
+        Args:
+            rgb_pair: (B, 6, H, W) = [rgb_t, rgb_s].
+            orb_pair: (B, 66, H, W) = [orb_t, orb_s].
+            return_attention: also return the attention weights.
+
+        Returns:
+            (B, 6) = [tx, ty, tz, rx, ry, rz]; with ``return_attention``
+            ``(pose, weights)``, weights (B, 8, hw, hw), hw = ceil(H/32) * ceil(W/32)
+            ((B, 8, 208, 208) at 832x256).
+        """
+        _check_pair("PoseNetAttention", rgb_pair, 2 * RGB_CHANNELS, "rgb_pair")
+        _check_pair("PoseNetAttention", orb_pair, 2 * ORB_CHANNELS, "orb_pair")
+        _check_same_size("PoseNetAttention", rgb_pair, orb_pair)
+        f_rgb = self.rgb_encoder(rgb_pair)[-1]
+        f_orb = self.orb_encoder(orb_pair)[-1]
+        attended, weights = self.attention(f_orb, f_rgb)
+        pose = self.decoder([f_rgb, attended])
+        return (pose, weights) if return_attention else pose
+
+
+POSENETS = {"baseline": PoseNetBaseline, "concat": PoseNetConcat, "attention": PoseNetAttention}
+
+
+def make_posenet(kind: str, pretrained_path: str | Path | None = None) -> nn.Module:
+    """The pose network named ``kind``.
+
+    Args:
+        kind: "baseline", "concat" or "attention".
+        pretrained_path: local torchvision ResNet-18 state dict, or None.
+
+    Returns:
+        the network; ``net(rgb_pair (B, 6, H, W), orb_pair (B, 66, H, W)) -> (B, 6)``.
+    """
+    if kind not in POSENETS:
+        raise ValueError(f"pose network kind must be one of {sorted(POSENETS)}, got {kind!r}")
+    return POSENETS[kind](pretrained_path=pretrained_path)

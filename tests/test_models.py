@@ -1,0 +1,258 @@
+"""orbsfm.models: shapes, ranges, input checks, ImageNet tiling, gradients, determinism.
+
+Kept small for 2 CPU cores: full KITTI size (832x256) only for batch-1
+forwards without gradients; backward passes at 128x64.
+"""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from orbsfm.models.depth import DepthNet
+from orbsfm.models.encoders import resnet_encoder
+from orbsfm.models.pose import (
+    PoseDecoder,
+    PoseNetAttention,
+    PoseNetBaseline,
+    PoseNetConcat,
+    make_posenet,
+)
+
+torch.set_num_threads(2)
+
+H, W = 256, 832  # KITTI training size
+
+
+def _inputs(b: int, h: int, w: int, seed: int = 0) -> tuple[torch.Tensor, torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    return torch.randn(b, 6, h, w, generator=g), torch.rand(b, 66, h, w, generator=g)
+
+
+@pytest.fixture(scope="module")
+def posenets() -> dict[str, torch.nn.Module]:
+    torch.manual_seed(0)
+    return {kind: make_posenet(kind).eval() for kind in ("baseline", "concat", "attention")}
+
+
+@pytest.fixture(scope="module")
+def depth18() -> DepthNet:
+    torch.manual_seed(0)
+    return DepthNet(18).eval()
+
+
+# ---------------------------------------------------------------- shapes
+
+def test_factory_returns_the_named_classes(posenets):
+    assert isinstance(posenets["baseline"], PoseNetBaseline)
+    assert isinstance(posenets["concat"], PoseNetConcat)
+    assert isinstance(posenets["attention"], PoseNetAttention)
+    with pytest.raises(ValueError, match="attention"):
+        make_posenet("transformer")
+
+
+@pytest.mark.parametrize("kind", ["baseline", "concat", "attention"])
+def test_posenet_output_shape_at_kitti_size(posenets, kind):
+    rgb, orb = _inputs(1, H, W)
+    with torch.no_grad():
+        pose = posenets[kind](rgb, orb)
+    assert pose.shape == (1, 6)
+    assert torch.isfinite(pose).all()
+
+
+def test_attention_weights_shape_and_rows_sum_to_one(posenets):
+    rgb, orb = _inputs(1, H, W)
+    with torch.no_grad():
+        pose, weights = posenets["attention"](rgb, orb, return_attention=True)
+    assert pose.shape == (1, 6)
+    assert weights.shape == (1, 8, 208, 208)  # 8 heads, (256/32) * (832/32) tokens
+    assert (weights >= 0).all()
+    torch.testing.assert_close(weights.sum(-1), torch.ones(1, 8, 208), atol=1e-5, rtol=0)
+
+
+def test_depthnet18_scales_and_range_at_kitti_size(depth18):
+    x = torch.randn(1, 3, H, W)
+    with torch.no_grad():
+        disps = depth18(x, all_scales=True)
+        full = depth18(x)
+    assert [tuple(d.shape) for d in disps] == [(1, 1, H >> s, W >> s) for s in range(4)]
+    assert torch.equal(full, disps[0])
+    for d in disps:
+        assert d.min() > 0.01 and d.max() < 10.01
+
+
+def test_depthnet50_small():
+    torch.manual_seed(0)
+    net = DepthNet(50).eval()
+    assert net.encoder.num_ch_enc == [64, 256, 512, 1024, 2048]
+    with torch.no_grad():
+        disp = net(torch.randn(1, 3, 128, 256))
+    assert disp.shape == (1, 1, 128, 256)
+    assert disp.min() > 0.01 and disp.max() < 10.01
+
+
+def test_encoder_feature_pyramid():
+    enc = resnet_encoder(18, 3).eval()
+    assert enc.num_ch_enc == [64, 64, 128, 256, 512]
+    with torch.no_grad():
+        feats = enc(torch.randn(1, 3, 64, 128))
+    assert [tuple(f.shape) for f in feats] == [
+        (1, 64, 32, 64), (1, 64, 16, 32), (1, 128, 8, 16), (1, 256, 4, 8), (1, 512, 2, 4)
+    ]
+
+
+# ---------------------------------------------------------------- input checks
+
+def test_depthnet_rejects_bad_shapes(depth18):
+    with pytest.raises(ValueError, match=r"\(B, 3, H, W\).*multiples of 32"):
+        depth18(torch.zeros(1, 3, 250, 832))
+    with pytest.raises(ValueError, match=r"\(B, 3, H, W\)"):
+        depth18(torch.zeros(1, 4, 256, 832))
+    with pytest.raises(ValueError, match=r"\(B, 3, H, W\)"):
+        depth18(torch.zeros(3, 256, 832))
+    with pytest.raises(ValueError, match="18 or 50"):
+        DepthNet(34)
+
+
+@pytest.mark.parametrize("kind", ["baseline", "concat", "attention"])
+def test_posenets_reject_bad_rgb(posenets, kind):
+    _, orb = _inputs(1, 64, 64)
+    with pytest.raises(ValueError, match=r"rgb_pair: \(B, 6, H, W\)"):
+        posenets[kind](torch.zeros(1, 3, 64, 64), orb)
+
+
+@pytest.mark.parametrize("kind", ["concat", "attention"])
+def test_posenets_reject_bad_orb(posenets, kind):
+    rgb, _ = _inputs(1, 64, 64)
+    with pytest.raises(ValueError, match=r"orb_pair: \(B, 66, H, W\)"):
+        posenets[kind](rgb, torch.zeros(1, 33, 64, 64))
+    with pytest.raises(ValueError, match="same B, H, W"):
+        posenets[kind](rgb, torch.zeros(1, 66, 64, 96))
+
+
+def test_encoder_and_decoder_reject_bad_shapes():
+    with pytest.raises(ValueError, match=r"\(B, 66, H, W\)"):
+        resnet_encoder(18, 66)(torch.zeros(1, 6, 64, 64))
+    dec = PoseDecoder(num_inputs=2)
+    with pytest.raises(ValueError, match="2 feature maps"):
+        dec([torch.zeros(1, 512, 2, 2)])
+    with pytest.raises(ValueError, match=r"\(B, 512, h, w\)"):
+        dec([torch.zeros(1, 512, 2, 2), torch.zeros(1, 256, 2, 2)])
+
+
+# ---------------------------------------------------------------- ImageNet init
+
+@pytest.fixture(scope="module")
+def fake_imagenet(tmp_path_factory):
+    """A torchvision ResNet-18 state dict from a fixed seed, saved like the real file."""
+    import torchvision
+
+    torch.manual_seed(1234)
+    state = torchvision.models.resnet18(weights=None).state_dict()
+    path = tmp_path_factory.mktemp("weights") / "resnet18_fake_imagenet.pth"
+    torch.save(state, path)
+    return path, state
+
+
+@pytest.mark.parametrize("in_channels, divisor", [(3, 1), (6, 2), (66, 22)])
+def test_first_conv_is_tiled_and_divided(fake_imagenet, in_channels, divisor):
+    path, state = fake_imagenet
+    enc = resnet_encoder(18, in_channels, pretrained_path=path)
+    rgb = state["conv1.weight"]
+    expected = torch.cat([rgb] * (in_channels // 3), dim=1) / divisor
+    assert enc.conv1.weight.shape == (64, in_channels, 7, 7)
+    assert torch.equal(enc.conv1.weight.detach(), expected)
+    loaded = enc.state_dict()
+    others = [k for k in loaded if k != "conv1.weight"]
+    assert len(others) == len(state) - 3  # all but conv1.weight, fc.weight, fc.bias
+    for key in others:
+        assert torch.equal(loaded[key], state[key]), key
+
+
+def test_posenets_and_depthnet_load_the_file(fake_imagenet):
+    path, state = fake_imagenet
+    rgb = state["conv1.weight"]
+    att = make_posenet("attention", pretrained_path=path)
+    assert torch.equal(att.rgb_encoder.conv1.weight.detach(), torch.cat([rgb] * 2, 1) / 2)
+    assert torch.equal(att.orb_encoder.conv1.weight.detach(), torch.cat([rgb] * 22, 1) / 22)
+    assert torch.equal(att.orb_encoder.layer4[1].conv2.weight.detach(), state["layer4.1.conv2.weight"])
+    concat = make_posenet("concat", pretrained_path=path)
+    assert torch.equal(concat.encoder.conv1.weight.detach(), torch.cat([rgb] * 24, 1) / 24)
+    depth = DepthNet(18, pretrained_path=path)
+    assert torch.equal(depth.encoder.conv1.weight.detach(), rgb)
+
+
+def test_old_files_without_batch_counters_load_and_wrong_depth_fails(fake_imagenet, tmp_path):
+    path, state = fake_imagenet
+    old = {k: v for k, v in state.items() if not k.endswith("num_batches_tracked")}
+    old_path = tmp_path / "old.pth"
+    torch.save(old, old_path)
+    enc = resnet_encoder(18, 6, pretrained_path=old_path)
+    assert torch.equal(enc.bn1.running_var, state["bn1.running_var"])
+    with pytest.raises(ValueError, match="ResNet-50"):
+        resnet_encoder(50, 3, pretrained_path=path)
+
+
+# ---------------------------------------------------------------- decoder arithmetic
+
+def test_pose_decoder_is_a_hundredth_of_the_last_conv_mean():
+    torch.manual_seed(0)
+    dec = PoseDecoder(num_inputs=2)
+    feats = [torch.randn(2, 512, 8, 26), torch.randn(2, 512, 8, 26)]
+    # exact: zero every weight/bias, then the last conv is its bias everywhere
+    with torch.no_grad():
+        for p in dec.parameters():
+            p.zero_()
+        dec.pose2.bias.copy_(torch.tensor([1.0, 2.0, 3.0, -4.0, 5.0, -6.0]))
+        out = dec(feats)
+    expected = 0.01 * torch.tensor([1.0, 2.0, 3.0, -4.0, 5.0, -6.0])
+    assert torch.equal(out, expected.expand(2, 6))
+    # random weights: 0.01 * spatial mean of what the last conv produced
+    dec = PoseDecoder(num_inputs=1)
+    seen = {}
+    dec.pose2.register_forward_hook(lambda m, i, o: seen.update(out=o))
+    with torch.no_grad():
+        out = dec(feats[:1])
+    assert seen["out"].shape == (2, 6, 8, 26)
+    torch.testing.assert_close(out, 0.01 * seen["out"].mean(dim=(2, 3)), rtol=0, atol=0)
+
+
+# ---------------------------------------------------------------- gradients, determinism
+
+def _assert_every_parameter_has_grad(net: torch.nn.Module) -> None:
+    missing = [name for name, p in net.named_parameters() if p.grad is None]
+    assert not missing, f"no gradient reached {missing}"
+
+
+def test_gradients_reach_every_parameter_of_posenet_attention():
+    torch.manual_seed(0)
+    net = PoseNetAttention().train()
+    rgb, orb = _inputs(2, 64, 128)
+    pose, weights = net(rgb, orb, return_attention=True)
+    assert weights.shape == (2, 8, 8, 8)
+    pose.square().sum().backward()
+    _assert_every_parameter_has_grad(net)
+
+
+@pytest.mark.parametrize("depth", [18, 50])
+def test_gradients_reach_every_parameter_of_depthnet(depth):
+    torch.manual_seed(0)
+    net = DepthNet(depth).train()
+    disps = net(torch.randn(2, 3, 64, 128), all_scales=True)
+    sum(d.mean() for d in disps).backward()
+    _assert_every_parameter_has_grad(net)
+
+
+@pytest.mark.parametrize("kind", ["baseline", "concat", "attention"])
+def test_eval_mode_is_deterministic(posenets, kind):
+    rgb, orb = _inputs(1, 64, 128, seed=3)
+    with torch.no_grad():
+        a = posenets[kind](rgb, orb)
+        b = posenets[kind](rgb.clone(), orb.clone())
+    assert torch.equal(a, b)
+
+
+def test_depthnet_eval_mode_is_deterministic(depth18):
+    x = torch.randn(1, 3, 64, 128)
+    with torch.no_grad():
+        assert torch.equal(depth18(x), depth18(x.clone()))
