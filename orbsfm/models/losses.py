@@ -1,0 +1,286 @@
+"""Self-supervised losses of ORB-SfMLearner (SC-SfMLearner's, single scale).
+
+Images are expected in a ~[0, 1] range (the SSIM constants C1 = 0.01^2 and
+C2 = 0.03^2 assume it). Pose vectors follow :mod:`orbsfm.models.geometry`:
+a target -> reference vector maps target-camera points into the reference camera.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import torch
+from torch import nn
+
+from orbsfm.models.geometry import _check, inverse_warp_depth
+
+PHOTO_WEIGHT = 1.0
+SMOOTH_WEIGHT = 0.1
+GEOMETRY_WEIGHT = 0.5
+SSIM_WEIGHT = 0.85
+L1_WEIGHT = 0.15
+
+
+class SSIM(nn.Module):
+    """Per-pixel SSIM dissimilarity ``clamp((1 - SSIM) / 2, 0, 1)``.
+
+    3x3 average pooling over a 1-pixel reflection-padded input,
+    C1 = 0.01^2, C2 = 0.03^2 (monodepth2 / SC-SfMLearner).
+
+    forward(x (B, C, H, W), y (B, C, H, W)) -> (B, C, H, W) in [0, 1].
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.pool = nn.AvgPool2d(3, 1)
+        self.refl = nn.ReflectionPad2d(1)
+        self.C1 = 0.01**2
+        self.C2 = 0.03**2
+
+    def forward(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        _check("x", x, "(B, C, H, W)", 4)
+        if y.shape != x.shape:
+            raise ValueError(f"y must have the shape of x {tuple(x.shape)} (B, C, H, W), got {tuple(y.shape)}")
+        x, y = self.refl(x), self.refl(y)
+        mu_x, mu_y = self.pool(x), self.pool(y)
+        sigma_x = self.pool(x * x) - mu_x**2
+        sigma_y = self.pool(y * y) - mu_y**2
+        sigma_xy = self.pool(x * y) - mu_x * mu_y
+        n = (2 * mu_x * mu_y + self.C1) * (2 * sigma_xy + self.C2)
+        d = (mu_x**2 + mu_y**2 + self.C1) * (sigma_x + sigma_y + self.C2)
+        return torch.clamp((1 - n / d) / 2, 0, 1)
+
+
+_SSIM = SSIM()
+
+
+def _check_pair(a: str, x: torch.Tensor, b: str, y: torch.Tensor, expected: str) -> None:
+    _check(a, x, expected, 4)
+    if not isinstance(y, torch.Tensor) or y.shape != x.shape:
+        got = tuple(y.shape) if isinstance(y, torch.Tensor) else type(y).__name__
+        raise ValueError(f"{b} must have the shape of {a} {tuple(x.shape)} {expected}, got {got}")
+
+
+def l1_error(target: torch.Tensor, projected: torch.Tensor) -> torch.Tensor:
+    """``mean_c clamp(|target - projected|, 0, 1)``: (B, C, H, W) x2 -> (B, 1, H, W)."""
+    _check_pair("target", target, "projected", projected, "(B, C, H, W)")
+    return (target - projected).abs().clamp(0, 1).mean(1, keepdim=True)
+
+
+def photometric_error(target: torch.Tensor, projected: torch.Tensor, use_ssim: bool = True) -> torch.Tensor:
+    """Per-pixel photometric error.
+
+    Args:
+        target, projected: (B, C, H, W).
+        use_ssim: False gives the L1 term alone.
+
+    Returns:
+        (B, 1, H, W) = ``0.15 mean_c clamp(|diff|, 0, 1) + 0.85 mean_c SSIM(target, projected)``.
+    """
+    l1 = l1_error(target, projected)
+    if not use_ssim:
+        return l1
+    return L1_WEIGHT * l1 + SSIM_WEIGHT * _SSIM(target, projected).mean(1, keepdim=True)
+
+
+def geometry_consistency(projected_depth: torch.Tensor, sampled_ref_depth: torch.Tensor) -> torch.Tensor:
+    """SC-SfMLearner's depth difference ``clamp(|Dp - Dc| / (Dp + Dc), 0, 1)``.
+
+    Args:
+        projected_depth: (B, 1, H, W) z of the target points in the reference camera.
+        sampled_ref_depth: (B, 1, H, W) reference depth sampled at their projections.
+
+    Returns:
+        (B, 1, H, W) in [0, 1] (the denominator is floored at 1e-7).
+    """
+    _check_pair("projected_depth", projected_depth, "sampled_ref_depth", sampled_ref_depth, "(B, 1, H, W)")
+    if projected_depth.shape[1] != 1:
+        raise ValueError(f"projected_depth must have shape (B, 1, H, W), got {tuple(projected_depth.shape)}")
+    diff = (projected_depth - sampled_ref_depth).abs() / (projected_depth + sampled_ref_depth).clamp(min=1e-7)
+    return diff.clamp(0, 1)
+
+
+def self_discovered_mask(depth_diff: torch.Tensor) -> torch.Tensor:
+    """``1 - depth_diff``: (B, 1, H, W) -> (B, 1, H, W) weights in [0, 1]."""
+    return 1 - depth_diff
+
+
+def auto_mask(warped_error: torch.Tensor, identity_error: torch.Tensor) -> torch.Tensor:
+    """Pixels where the warped error is strictly lower than the un-warped one.
+
+    Args:
+        warped_error: (B, 1, H, W) error of target vs warped reference.
+        identity_error: (B, 1, H, W) error of target vs the reference itself.
+
+    Returns:
+        (B, 1, H, W) bool.
+    """
+    _check_pair("warped_error", warped_error, "identity_error", identity_error, "(B, 1, H, W)")
+    return warped_error < identity_error
+
+
+_auto_mask = auto_mask  # pair_loss's ``auto_mask`` flag shadows the function name
+
+
+def edge_aware_smoothness(disp: torch.Tensor, img: torch.Tensor) -> torch.Tensor:
+    """Edge-aware smoothness of mean-normalised disparity (monodepth2 / SC-SfMLearner).
+
+    ``d = disp / (mean_hw(disp) + 1e-7)``;
+    loss = mean(|dx d| exp(-mean_c |dx img|)) + mean(|dy d| exp(-mean_c |dy img|)).
+
+    Args:
+        disp: (B, 1, H, W) disparity.
+        img: (B, C, H, W) image of the same view.
+
+    Returns:
+        scalar.
+    """
+    _check("disp", disp, "(B, 1, H, W)", 4, {1: 1})
+    b, _, h, w = disp.shape
+    _check("img", img, f"(B, C, {h}, {w}) with B = {b}", 4, {0: b, 2: h, 3: w})
+    d = disp / (disp.mean((2, 3), keepdim=True) + 1e-7)
+    gdx = (d[..., :, :-1] - d[..., :, 1:]).abs()
+    gdy = (d[..., :-1, :] - d[..., 1:, :]).abs()
+    gix = (img[..., :, :-1] - img[..., :, 1:]).abs().mean(1, keepdim=True)
+    giy = (img[..., :-1, :] - img[..., 1:, :]).abs().mean(1, keepdim=True)
+    return (gdx * torch.exp(-gix)).mean() + (gdy * torch.exp(-giy)).mean()
+
+
+def mean_on_mask(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Mean of ``x`` (B, 1, H, W) over ``mask`` (B, 1, H, W) bool; a zero keeping the graph if empty."""
+    sel = torch.where(mask, x, torch.zeros_like(x))
+    count = mask.sum()
+    if count == 0:
+        return sel.sum() * 0.0
+    return sel.sum() / count
+
+
+def pair_loss(
+    tgt_img: torch.Tensor,
+    ref_img: torch.Tensor,
+    tgt_depth: torch.Tensor,
+    ref_depth: torch.Tensor,
+    pose: torch.Tensor,
+    K: torch.Tensor,
+    *,
+    use_ssim: bool = True,
+    auto_mask: bool = True,
+    self_mask: bool = True,
+    padding_mode: str = "border",
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """SC-SfMLearner's ``compute_pairwise_loss`` (one direction, one scale).
+
+    Warps ``ref_img`` into the target with ``tgt_depth`` and ``pose``; with
+    ``diff_depth = geometry_consistency(projected_depth, sampled ref_depth)``:
+
+    * mask = in-bounds & z > 0, and with ``auto_mask`` also
+      ``l1_error(tgt, warped) < l1_error(tgt, ref)`` (L1 only, as SC-SfMLearner);
+    * photo = photometric_error(tgt, warped), times ``1 - diff_depth`` with ``self_mask``;
+    * both returned as their mean over the mask (0, with a graph, if empty).
+
+    Args:
+        tgt_img, ref_img: (B, 3, H, W).
+        tgt_depth, ref_depth: (B, 1, H, W).
+        pose: (B, 6) target -> reference.
+        K: (B, 3, 3).
+
+    Returns:
+        (photo_loss, geometry_loss), scalars.
+    """
+    _check("tgt_img", tgt_img, "(B, 3, H, W)", 4, {1: 3})
+    _check_pair("tgt_img", tgt_img, "ref_img", ref_img, "(B, 3, H, W)")
+    b, _, h, w = tgt_img.shape
+    _check("tgt_depth", tgt_depth, f"(B, 1, {h}, {w}) with B = {b}", 4, {0: b, 1: 1, 2: h, 3: w})
+    warped, valid, z, sampled = inverse_warp_depth(ref_img, tgt_depth, ref_depth, pose, K, padding_mode)
+    diff_depth = geometry_consistency(z, sampled)
+    mask = valid
+    if auto_mask:
+        mask = mask & _auto_mask(l1_error(tgt_img, warped), l1_error(tgt_img, ref_img))
+    photo = photometric_error(tgt_img, warped, use_ssim)
+    if self_mask:
+        photo = photo * self_discovered_mask(diff_depth)
+    return mean_on_mask(photo, mask), mean_on_mask(diff_depth, mask)
+
+
+def _poses(poses, poses_inv) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+    if isinstance(poses, Mapping):
+        if poses_inv is not None:
+            raise ValueError("give the inverse poses inside the poses dict or as poses_inv, not both")
+        try:
+            fwd = [poses["tgt_to_ref0"], poses["tgt_to_ref2"]]
+            inv = [poses["ref0_to_tgt"], poses["ref2_to_tgt"]]
+        except KeyError as e:
+            raise ValueError(
+                "poses dict needs keys 'tgt_to_ref0', 'tgt_to_ref2', 'ref0_to_tgt', 'ref2_to_tgt' (each (B, 6))"
+            ) from e
+        return fwd, inv
+    if poses_inv is None:
+        raise ValueError("poses_inv (ref -> target vectors) is required unless poses is a dict")
+
+    def as_list(p, name: str) -> list[torch.Tensor]:
+        if isinstance(p, torch.Tensor):
+            if p.dim() != 3 or p.shape[1] != 2 or p.shape[2] != 6:
+                raise ValueError(f"{name} must have shape (B, 2, 6) or be a list of two (B, 6), got {tuple(p.shape)}")
+            return [p[:, 0], p[:, 1]]
+        if not isinstance(p, Sequence) or len(p) != 2:
+            raise ValueError(f"{name} must have shape (B, 2, 6) or be a list of two (B, 6)")
+        return list(p)
+
+    return as_list(poses, "poses"), as_list(poses_inv, "poses_inv")
+
+
+def snippet_loss(
+    imgs: torch.Tensor,
+    depths: torch.Tensor,
+    poses,
+    K: torch.Tensor,
+    poses_inv=None,
+    weights: tuple[float, float, float] = (PHOTO_WEIGHT, SMOOTH_WEIGHT, GEOMETRY_WEIGHT),
+    *,
+    use_ssim: bool = True,
+    auto_mask: bool = True,
+    self_mask: bool = True,
+    padding_mode: str = "border",
+) -> dict[str, torch.Tensor]:
+    """Loss of one 3-frame snippet, SC-SfMLearner's train step at one scale.
+
+    With target t = frame 1 and references r in (0, 2):
+
+    * photometric = sum_r [pair(t <- r, D_t, pose t->r)[0] + pair(r <- t, D_r, pose r->t)[0]]
+      (4 terms, summed, not averaged);
+    * geometry = the same 4-term sum of the geometry losses;
+    * smoothness = sum over the 3 frames f of edge_aware_smoothness(1 / D_f, img_f);
+    * total = w_photo photometric + w_smooth smoothness + w_geometry geometry.
+
+    Args:
+        imgs: (B, 3, 3, H, W) = [ref0, target, ref2] RGB.
+        depths: (B, 3, 1, H, W) depths of the same frames (> 0).
+        poses: target -> ref vectors, (B, 2, 6) or [(B, 6) to ref0, (B, 6) to ref2];
+            or a dict with keys 'tgt_to_ref0', 'tgt_to_ref2', 'ref0_to_tgt', 'ref2_to_tgt'.
+        K: (B, 3, 3).
+        poses_inv: ref -> target vectors in the same layout (unless ``poses`` is a dict).
+        weights: (photo, smooth, geometry), default (1.0, 0.1, 0.5).
+
+    Returns:
+        dict of scalars: total, photometric, smoothness, geometry.
+    """
+    _check("imgs", imgs, "(B, 3, 3, H, W)", 5, {1: 3, 2: 3})
+    b, _, _, h, w = imgs.shape
+    _check("depths", depths, f"(B, 3, 1, {h}, {w}) with B = {b}", 5, {0: b, 1: 3, 2: 1, 3: h, 4: w})
+    if len(weights) != 3:
+        raise ValueError(f"weights must be (photo, smooth, geometry), got {weights!r}")
+    fwd, inv = _poses(poses, poses_inv)
+    opts = dict(use_ssim=use_ssim, auto_mask=auto_mask, self_mask=self_mask, padding_mode=padding_mode)
+    tgt_img, tgt_depth = imgs[:, 1], depths[:, 1]
+    photo = imgs.new_zeros(())
+    geo = imgs.new_zeros(())
+    for k, p_fwd, p_inv in ((0, fwd[0], inv[0]), (2, fwd[1], inv[1])):
+        ref_img, ref_depth = imgs[:, k], depths[:, k]
+        p1, g1 = pair_loss(tgt_img, ref_img, tgt_depth, ref_depth, p_fwd, K, **opts)
+        p2, g2 = pair_loss(ref_img, tgt_img, ref_depth, tgt_depth, p_inv, K, **opts)
+        photo = photo + p1 + p2
+        geo = geo + g1 + g2
+    smooth = sum(edge_aware_smoothness(1.0 / depths[:, f], imgs[:, f]) for f in range(3))
+    w_photo, w_smooth, w_geo = weights
+    total = w_photo * photo + w_smooth * smooth + w_geo * geo
+    return {"total": total, "photometric": photo, "smoothness": smooth, "geometry": geo}

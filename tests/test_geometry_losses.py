@@ -1,0 +1,328 @@
+"""Known-answer tests of orbsfm.models.geometry / losses on the synthetic world (exact depth and pose)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+import torch.nn.functional as F
+
+from orbsfm.core import geometry as core_geometry
+from orbsfm.models import geometry as G
+from orbsfm.models import losses as L
+
+SIZE = (416, 128)  # (W, H)
+SKY_DEPTH = 1000.0
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _one_thread():
+    """Small tensors on 2 shared cores: OpenMP threads spin against each other (30x slower measured)."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+@pytest.fixture(scope="module")
+def scene() -> dict:
+    """3 consecutive rendered frames of drive seed 12 with exact depth and relative poses."""
+    from orbsfm.synth import layouts, rig
+    from orbsfm.synth.render import render, shade
+
+    drive = layouts.make_drive(seed=12, frames=3)
+    T_wc = layouts.camera_poses_odometry(drive)
+    K = rig.intrinsics(SIZE)
+    rgb, depth, sky = [], [], []
+    for i in range(3):
+        r = render(drive.world, K, T_wc[i], *SIZE)
+        rgb.append(shade(r, "clone").astype(np.float32) / 255.0)
+        sky.append(~np.isfinite(r.depth))
+        depth.append(np.where(np.isfinite(r.depth), r.depth, SKY_DEPTH).astype(np.float32))
+    # T_b_a = inv(T_w_b) @ T_w_a maps camera a into camera b; target = frame 1
+    rel = {(b, a): np.linalg.inv(T_wc[b]) @ T_wc[a] for a in range(3) for b in range(3)}
+    return {
+        "rgb": rgb, "depth": depth, "sky": sky, "K": K, "rel": rel,
+        "img": [torch.from_numpy(x).permute(2, 0, 1)[None] for x in rgb],
+        "d": [torch.from_numpy(x)[None, None] for x in depth],
+        "Kt": torch.from_numpy(K).float()[None],
+        # pose vector a -> b (maps camera-a points into camera b)
+        "pose": {(a, b): G.mat2pose_vec(torch.from_numpy(rel[(b, a)])[None]).float() for a in range(3) for b in range(3)},
+    }
+
+
+def _rx(a):
+    return np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+
+
+def _ry(a):
+    return np.array([[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]])
+
+
+def _rz(a):
+    return np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
+
+
+# 1. pose vectors ---------------------------------------------------------------------------------
+
+def test_pose_vec_round_trip_and_euler_order():
+    g = torch.Generator().manual_seed(0)
+    vec = torch.cat([torch.randn(64, 3, generator=g, dtype=torch.float64),
+                     (torch.rand(64, 3, generator=g, dtype=torch.float64) - 0.5) * 2.8], 1)  # |ry| < pi/2
+    T = G.pose_vec2mat(vec)
+    assert T.shape == (64, 3, 4)
+    assert torch.allclose(G.mat2pose_vec(T), vec, atol=1e-6)
+    assert torch.allclose(G.pose_vec2mat(G.mat2pose_vec(T)), T, atol=1e-6)
+    for k in range(4):
+        tx, ty, tz, rx, ry, rz = vec[k].tolist()
+        ref = np.eye(4)[:3]
+        ref[:, :3] = _rx(rx) @ _ry(ry) @ _rz(rz)
+        ref[:, 3] = [tx, ty, tz]
+        np.testing.assert_allclose(T[k].numpy(), ref, atol=1e-12)
+    H = G.to_homogeneous(T)
+    assert H.shape == (64, 4, 4)
+    assert torch.equal(H[:, 3], torch.tensor([0, 0, 0, 1.0], dtype=torch.float64).expand(64, 4))
+    assert torch.allclose(G.mat2pose_vec(H), vec, atol=1e-6)
+
+
+def test_gt_pose_vectors_round_trip(scene):
+    for (a, b), v in scene["pose"].items():
+        T = torch.from_numpy(scene["rel"][(b, a)])[None]
+        assert torch.allclose(G.pose_vec2mat(v.double()), T[:, :3], atol=1e-6)
+        assert torch.allclose(G.pose_vec2mat(G.mat2pose_vec(T)), T[:, :3], atol=1e-9)
+
+
+# 2. warping --------------------------------------------------------------------------------------
+
+def test_backproject_project_identity():
+    depth = torch.rand(2, 1, 5, 7) + 1.0
+    K = torch.tensor([[50.0, 0, 3.0], [0, 40.0, 2.0], [0, 0, 1]]).expand(2, 3, 3)
+    pts = G.backproject(depth, torch.linalg.inv(K))
+    assert pts.shape == (2, 3, 5, 7)
+    assert torch.allclose(pts[:, 2:], depth)
+    uv, z = G.project(pts, K, torch.eye(4)[:3].expand(2, 3, 4))
+    grid = G.pixel_grid(5, 7)
+    assert torch.allclose(uv, grid[:2].permute(1, 2, 0).expand(2, 5, 7, 2), atol=1e-4)
+    assert torch.allclose(z, depth)
+
+
+def test_inverse_warp_identity_is_exact(scene):
+    img, d, K = scene["img"][1].double(), scene["d"][1].double(), scene["Kt"].double()
+    for mode in ("border", "zeros"):
+        w, valid, z = G.inverse_warp(img, d, torch.zeros(1, 6, dtype=torch.float64), K, padding_mode=mode)
+        assert valid.dtype == torch.bool and valid.all()
+        assert (w - img)[..., 1:-1, 1:-1].abs().max() < 1e-9
+        assert torch.allclose(z, d, rtol=1e-12)
+    # float32: round-off of K @ K^-1 only
+    w, valid, _ = G.inverse_warp(scene["img"][1], scene["d"][1], torch.zeros(1, 6), scene["Kt"])
+    assert valid.all() and (w - scene["img"][1]).abs().max() < 1e-4
+
+
+def test_inverse_warp_gt_matches_target_and_numpy(scene):
+    ok = 0
+    for ref in (0, 2):
+        w, valid, z = G.inverse_warp(scene["img"][ref], scene["d"][1], scene["pose"][(1, ref)], scene["Kt"])
+        m = valid[0, 0].numpy() & ~scene["sky"][1]
+        assert m.mean() > 0.5
+        diff = (w - scene["img"][1]).abs().mean(1)[0].numpy()
+        assert diff[m].mean() < 0.02  # measured 0.0125 (ref 0)
+        wn, vn, zn = core_geometry.inverse_warp(scene["rgb"][ref], scene["depth"][1], scene["rel"][(ref, 1)], scene["K"])
+        mm = m & vn
+        assert (valid[0, 0].numpy() == vn).mean() > 0.999
+        dd = np.abs(w[0].permute(1, 2, 0).numpy() - wn).max(-1)[mm]
+        # cv2.remap interpolates with 1/32-pixel fixed-point weights: mean 4e-4, p99 3e-3 measured
+        assert dd.mean() < 1e-3 and np.percentile(dd, 99) < 1e-2
+        np.testing.assert_allclose(z[0, 0].numpy()[mm], zn[mm], rtol=1e-4)
+        ok += 1
+    assert ok == 2
+
+
+# 3. losses with GT and perturbed poses ------------------------------------------------------------
+
+def _pair(scene, pose, ref=0):
+    return [x.item() for x in L.pair_loss(scene["img"][1], scene["img"][ref], scene["d"][1], scene["d"][ref],
+                                          pose, scene["Kt"])]
+
+
+@torch.no_grad()
+def test_losses_near_zero_at_gt_and_rise_with_perturbation(scene):
+    gt = scene["pose"][(1, 0)]
+    photo, geo = _pair(scene, gt)
+    assert photo < 0.05 and geo < 0.02  # measured ~0.028 and ~0.0016
+    seq_t, seq_r = [(photo, geo)], [(photo, geo)]
+    for dt in (0.1, 0.3, 1.0):
+        p = gt.clone()
+        p[0, 0] += dt
+        seq_t.append(tuple(_pair(scene, p)))
+    for deg in (1.0, 3.0):
+        p = gt.clone()
+        p[0, 4] += math.radians(deg)
+        seq_r.append(tuple(_pair(scene, p)))
+    for seq in (seq_t, seq_r):
+        for k in (0, 1):
+            vals = [s[k] for s in seq]
+            assert all(a < b for a, b in zip(vals, vals[1:])), (k, vals)
+
+
+def test_geometry_consistency_values():
+    a = torch.full((1, 1, 2, 2), 3.0)
+    assert torch.equal(L.geometry_consistency(a, a), torch.zeros_like(a))
+    assert torch.allclose(L.geometry_consistency(a, 3 * a), torch.full_like(a, 0.5))
+    assert torch.allclose(L.self_discovered_mask(L.geometry_consistency(a, 3 * a)), torch.full_like(a, 0.5))
+    m = L.auto_mask(torch.tensor([[[[0.1, 0.3]]]]), torch.tensor([[[[0.2, 0.2]]]]))
+    assert m.tolist() == [[[[True, False]]]]
+
+
+# 4. SSIM and smoothness --------------------------------------------------------------------------
+
+def test_ssim_and_photometric_error(scene):
+    img = scene["img"][1]
+    ssim = L.SSIM()
+    assert ssim(img, img).abs().max() < 1e-4
+    other = scene["img"][0]
+    s = ssim(img, other)
+    assert s.shape == img.shape and s.mean() > 0.01 and s.min() >= 0 and s.max() <= 1
+    e = L.photometric_error(img, other)
+    assert e.shape == (1, 1, *img.shape[-2:])
+    expected = 0.15 * (img - other).abs().mean(1, keepdim=True) + 0.85 * s.mean(1, keepdim=True)
+    assert torch.allclose(e, expected, atol=1e-6)
+    assert L.photometric_error(img, img).abs().max() < 1e-4
+
+
+def test_smoothness():
+    g = torch.Generator().manual_seed(1)
+    img = torch.rand(2, 3, 16, 20, generator=g)
+    assert L.edge_aware_smoothness(torch.full((2, 1, 16, 20), 0.7), img) == 0
+    assert L.edge_aware_smoothness(torch.rand(2, 1, 16, 20, generator=g) + 0.1, img) > 0
+    # scale invariance of the mean-normalised disparity
+    disp = torch.rand(2, 1, 16, 20, generator=g) + 0.1
+    assert torch.allclose(L.edge_aware_smoothness(disp, img), L.edge_aware_smoothness(5 * disp, img))
+    # a disparity step on an image edge costs less than the same step on a flat image
+    step = torch.ones(1, 1, 16, 20)
+    step[..., 10:] = 2.0
+    edge_img = torch.zeros(1, 3, 16, 20)
+    edge_img[..., 10:] = 1.0
+    flat = L.edge_aware_smoothness(step, torch.zeros(1, 3, 16, 20))
+    edge = L.edge_aware_smoothness(step, edge_img)
+    assert 0 < edge < flat
+    assert torch.allclose(edge, flat * math.exp(-1.0))
+
+
+# 5. gradients ------------------------------------------------------------------------------------
+
+def _snippet(scene):
+    imgs = torch.stack([scene["img"][i][0] for i in range(3)])[None]  # (1, 3, 3, H, W)
+    depths = torch.stack([scene["d"][i][0] for i in range(3)])[None]  # (1, 3, 1, H, W)
+    P = scene["pose"]
+    return imgs, depths, [P[(1, 0)], P[(1, 2)]], [P[(0, 1)], P[(2, 1)]]
+
+
+def test_snippet_loss_gt_and_gradients(scene):
+    imgs, depths, fwd, inv = _snippet(scene)
+    with torch.no_grad():
+        out = _snippet_checks(scene, imgs, depths, fwd, inv)
+    # gradients at half resolution (2 CPU cores): nearest-downsampled exact depth, scaled K
+    imgs = F.avg_pool2d(imgs[0], 2)[None]
+    depths = depths[0, :, :, ::2, ::2][None]
+    K = torch.from_numpy(core_geometry.scale_intrinsics(scene["K"], SIZE, (SIZE[0] // 2, SIZE[1] // 2))).float()[None]
+    depth_var = (depths * 1.05).requires_grad_(True)
+    pose_var = torch.cat(fwd, 0).clone().view(1, 2, 6)
+    pose_var[0, :, 0] += 0.05
+    pose_var.requires_grad_(True)
+    out = L.snippet_loss(imgs, depth_var, pose_var, K, poses_inv=torch.cat(inv, 0).view(1, 2, 6))
+    out["total"].backward()
+    assert depth_var.grad is not None and depth_var.grad.abs().sum() > 0
+    assert torch.isfinite(depth_var.grad).all()
+    assert pose_var.grad is not None and (pose_var.grad.abs().sum(-1) > 0).all()
+
+
+def _snippet_checks(scene, imgs, depths, fwd, inv):
+    out = L.snippet_loss(imgs, depths, fwd, scene["Kt"], poses_inv=inv)
+    assert set(out) == {"total", "photometric", "smoothness", "geometry"}
+    assert out["photometric"] < 4 * 0.05 and out["geometry"] < 4 * 0.02
+    assert torch.allclose(out["total"], out["photometric"] + 0.1 * out["smoothness"] + 0.5 * out["geometry"])
+    d = {"tgt_to_ref0": fwd[0], "tgt_to_ref2": fwd[1], "ref0_to_tgt": inv[0], "ref2_to_tgt": inv[1]}
+    assert torch.allclose(L.snippet_loss(imgs, depths, d, scene["Kt"])["total"], out["total"])
+    # the photometric sum is exactly the 4 pair terms
+    p = sum(L.pair_loss(imgs[:, 1], imgs[:, k], depths[:, 1], depths[:, k], fwd[j], scene["Kt"])[0]
+            + L.pair_loss(imgs[:, k], imgs[:, 1], depths[:, k], depths[:, 1], inv[j], scene["Kt"])[0]
+            for j, k in ((0, 0), (1, 2)))
+    assert torch.allclose(p, out["photometric"])
+    return out
+
+
+def test_pair_loss_no_valid_pixel_gives_graph_zero(scene):
+    d = scene["d"][1][..., :8, :8].clone().requires_grad_(True)
+    img = scene["img"][1][..., :8, :8]
+    pose = torch.tensor([[0.0, 0.0, -2000.0, 0.0, 0.0, 0.0]])  # everything behind the camera
+    photo, geo = L.pair_loss(img, img, d, d, pose, scene["Kt"])
+    assert photo.item() == 0 and geo.item() == 0
+    (photo + geo).backward()
+    assert d.grad is not None
+
+
+def test_end_to_end_networks_get_gradients(scene):
+    from orbsfm.models.depth import DepthNet
+    from orbsfm.models.pose import make_posenet
+
+    torch.manual_seed(0)
+    h, w = 64, 96  # multiples of 32; H >= 64 for the decoder's reflection padding at 1/32 scale
+    K = torch.from_numpy(core_geometry.scale_intrinsics(scene["K"], SIZE, (w, h))).float()[None]
+    imgs = F.interpolate(torch.cat(scene["img"]), size=(h, w), mode="bilinear", align_corners=False)  # (3, 3, h, w)
+    depth_net, pose_net = DepthNet(depth=18), make_posenet("baseline")
+    disps = depth_net(imgs, all_scales=True)  # frames batched: 4 scales of (3, 1, h/2^s, w/2^s)
+    tgt, refs = imgs[1:2], (imgs[0:1], imgs[2:3])
+    pairs = torch.cat([torch.cat([tgt, r], 1) for r in refs] + [torch.cat([r, tgt], 1) for r in refs])
+    poses = pose_net(pairs)  # (4, 6): tgt->ref0, tgt->ref2, ref0->tgt, ref2->tgt
+    total = 0.0
+    for disp in disps:  # monodepth2-style: every scale upsampled to full resolution
+        disp = F.interpolate(disp, size=(h, w), mode="bilinear", align_corners=False)
+        depths = (1.0 / disp)[None]  # (1, 3, 1, h, w)
+        out = L.snippet_loss(imgs[None], depths, [poses[0:1], poses[1:2]], K,
+                             poses_inv=[poses[2:3], poses[3:4]])
+        total = total + out["total"]
+    total.backward()
+    for net in (depth_net, pose_net):
+        missing = [n for n, p in net.named_parameters() if p.grad is None]
+        assert not missing, missing
+
+
+# 6. shape checks ---------------------------------------------------------------------------------
+
+def test_shape_errors_name_expected_shape():
+    K = torch.eye(3)[None]
+    with pytest.raises(ValueError, match=r"\(B, 6\)"):
+        G.pose_vec2mat(torch.zeros(1, 7))
+    with pytest.raises(ValueError, match=r"\(B, 3, 4\)"):
+        G.to_homogeneous(torch.zeros(1, 4, 4))
+    with pytest.raises(ValueError, match=r"\(B, 1, H, W\)"):
+        G.backproject(torch.ones(1, 2, 4, 4), K)
+    with pytest.raises(ValueError, match=r"\(B, 3, 3\)"):
+        G.backproject(torch.ones(1, 1, 4, 4), torch.eye(4)[None])
+    with pytest.raises(ValueError, match=r"\(B, 3, H, W\)"):
+        G.project(torch.ones(1, 4, 4, 4), K)
+    with pytest.raises(ValueError, match=r"\(B, C, 4, 4\)"):
+        G.inverse_warp(torch.ones(1, 3, 5, 4), torch.ones(1, 1, 4, 4), torch.zeros(1, 6), K)
+    with pytest.raises(ValueError, match=r"\(B, 6\)"):
+        G.inverse_warp(torch.ones(1, 3, 4, 4), torch.ones(1, 1, 4, 4), torch.zeros(6), K)
+    with pytest.raises(ValueError, match="padding_mode"):
+        G.inverse_warp(torch.ones(1, 3, 4, 4), torch.ones(1, 1, 4, 4), torch.zeros(1, 6), K, padding_mode="reflect")
+    with pytest.raises(ValueError, match=r"\(B, H', W', 2\)"):
+        G.sample(torch.ones(1, 3, 4, 4), torch.zeros(1, 4, 4, 3))
+    with pytest.raises(ValueError, match=r"\(B, C, H, W\)"):
+        L.photometric_error(torch.ones(1, 3, 4, 4), torch.ones(1, 3, 4, 5))
+    with pytest.raises(ValueError, match=r"\(B, 1, H, W\)"):
+        L.geometry_consistency(torch.ones(1, 2, 4, 4), torch.ones(1, 2, 4, 4))
+    with pytest.raises(ValueError, match=r"\(B, 1, H, W\)"):
+        L.edge_aware_smoothness(torch.ones(1, 3, 4, 4), torch.ones(1, 3, 4, 4))
+    with pytest.raises(ValueError, match=r"\(B, 3, 3, H, W\)"):
+        L.snippet_loss(torch.ones(1, 2, 3, 4, 4), torch.ones(1, 3, 1, 4, 4), torch.zeros(1, 2, 6), K,
+                       poses_inv=torch.zeros(1, 2, 6))
+    with pytest.raises(ValueError, match=r"\(B, 3, 1, 4, 4\)"):
+        L.snippet_loss(torch.ones(1, 3, 3, 4, 4), torch.ones(1, 3, 4, 4), torch.zeros(1, 2, 6), K,
+                       poses_inv=torch.zeros(1, 2, 6))
+    with pytest.raises(ValueError, match=r"\(B, 2, 6\)"):
+        L.snippet_loss(torch.ones(1, 3, 3, 4, 4), torch.ones(1, 3, 1, 4, 4), torch.zeros(1, 6), K,
+                       poses_inv=torch.zeros(1, 2, 6))
