@@ -13,6 +13,7 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/synth.smk"
 include: "workflow/rules/prepare.smk"
 include: "workflow/rules/orb.smk"
+include: "workflow/rules/train.smk"
 
 
 rule all:

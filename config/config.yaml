@@ -64,3 +64,26 @@ orb:
   patch_size: 31
   fast_threshold: 20
   gray: rgb                       # rgb (true luma) | bgr (released code: RGB fed as BGR)
+
+# Training runs (paper sections III-A..D). Each run = `defaults` updated by its
+# own entry; models/{run}/ gets the checkpoints, the loss log and the resolved
+# options. The synthetic default trains small models briefly.
+training:
+  defaults:
+    depth_encoder: 18
+    iterations: 300
+    batch_size: 4
+    lr: 1.0e-4
+    seed: 0
+    flip: true
+    weights: {photometric: 1.0, smoothness: 0.1, geometry: 0.5}
+    densify: {flag_value: 1.0, rounding: round, collisions: max_response}
+    val_every: 100
+    val_snippets: 32
+    checkpoint_every: 50
+    num_workers: 2
+    amp: false
+    pretrained: null
+  runs:
+    baseline: {posenet: baseline}
+    attention: {posenet: attention}

@@ -56,3 +56,27 @@ orb:
   patch_size: 31
   fast_threshold: 20
   gray: rgb                       # rgb (true luma) | bgr (released code: RGB fed as BGR)
+
+# Training runs at the paper's settings (Adam 1e-4, batch 4, 200 epochs x 1000
+# iterations, flip, 832x256, ResNet-50 DepthNet). `pretrained` may name a local
+# torchvision ImageNet state dict (nothing is downloaded).
+training:
+  defaults:
+    depth_encoder: 50
+    iterations: 200000
+    batch_size: 4
+    lr: 1.0e-4
+    seed: 0
+    flip: true
+    weights: {photometric: 1.0, smoothness: 0.1, geometry: 0.5}
+    densify: {flag_value: 1.0, rounding: round, collisions: max_response}
+    val_every: 1000
+    val_snippets: 512
+    checkpoint_every: 1000
+    num_workers: 4
+    amp: false
+    pretrained: null
+  runs:
+    baseline: {posenet: baseline}
+    concat: {posenet: concat}
+    attention: {posenet: attention}

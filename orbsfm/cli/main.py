@@ -113,6 +113,18 @@ def _orb(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(module="orbsfm.cli.orb")
 
 
+def _train(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("train", help="train DepthNet + a PoseNet from the stores (models/{run})")
+    p.add_argument("--manifest", required=True, help="prepared/kitti_raw/manifest.json")
+    p.add_argument("--prepared-dir", required=True, help="folder of the prepared KITTI-raw stores")
+    p.add_argument("--orb-dir", required=True, help="folder of their ORB stores (orb/{orb_id}/kitti_raw)")
+    p.add_argument("--options", required=True, help="the run's options as JSON (see orbsfm.train.options)")
+    p.add_argument("--out", required=True, help="models/{run}: final checkpoints; work state in {out}/train")
+    p.add_argument("--device", default=None, help="cuda or cpu (default: cuda when present)")
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    p.set_defaults(module="orbsfm.cli.train")
+
+
 def _info(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("info", help="summarise prepared stores")
     p.add_argument("stores", nargs="+")
@@ -129,7 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"orbsfm {__version__}")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_synth, _prepare, _manifest, _orb, _info):
+    for add in (_synth, _prepare, _manifest, _orb, _train, _info):
         add(sub)
     return parser
 

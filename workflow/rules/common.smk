@@ -73,3 +73,17 @@ def parent(path, levels=1):
     for _ in range(levels):
         p = p.parent
     return str(p)
+
+
+def run_options(run):
+    """JSON options of one training run: defaults updated by the run's own entry."""
+    import json
+
+    opts = {**config["training"]["defaults"], **config["training"]["runs"][run]}
+    return json.dumps(opts, sort_keys=True)
+
+
+def kitti_raw_training_stores(kind):
+    """Prepared or ORB stores of every train and val drive (the manifest's inputs)."""
+    root = "prepared" if kind == "prepared" else f"orb/{ORB_ID}"
+    return expand(f"{root}/kitti_raw/{{drive}}_{{camera}}.zarr", drive=kitti_raw_train_drives(), camera=RAW["cameras"])

@@ -5,6 +5,37 @@ additionalProperties: false
 required: [datasets, prepare, orb]
 
 $defs:
+  run:
+    type: object
+    additionalProperties: false
+    properties:
+      posenet: {enum: [baseline, concat, attention]}
+      depth_encoder: {enum: [18, 50]}
+      iterations: {type: integer, minimum: 1}
+      batch_size: {type: integer, minimum: 1}
+      lr: {type: number, exclusiveMinimum: 0}
+      seed: {type: integer, minimum: 0}
+      flip: {type: boolean}
+      weights:
+        type: object
+        additionalProperties: false
+        properties:
+          photometric: {type: number, minimum: 0}
+          smoothness: {type: number, minimum: 0}
+          geometry: {type: number, minimum: 0}
+      densify:
+        type: object
+        additionalProperties: false
+        properties:
+          flag_value: {type: number, exclusiveMinimum: 0, maximum: 1}
+          rounding: {enum: [round, trunc]}
+          collisions: {enum: [max_response, last]}
+      val_every: {type: integer, minimum: 1}
+      val_snippets: {type: integer, minimum: 1}
+      checkpoint_every: {type: integer, minimum: 1}
+      num_workers: {type: integer, minimum: 0}
+      amp: {type: boolean}
+      pretrained: {type: [string, "null"], description: local torchvision ImageNet weights file}
   size:
     type: array
     items: {type: integer, minimum: 16, maximum: 4096}
@@ -133,3 +164,16 @@ properties:
       patch_size: {type: integer, minimum: 2}
       fast_threshold: {type: integer, minimum: 0}
       gray: {enum: [rgb, bgr], description: "rgb: true luma; bgr: the released code's quirk"}
+
+  training:
+    description: training runs; each run is `defaults` updated by its own entry
+    type: object
+    additionalProperties: false
+    required: [defaults, runs]
+    properties:
+      defaults: {$ref: "#/$defs/run"}
+      runs:
+        type: object
+        minProperties: 1
+        propertyNames: {pattern: "^[A-Za-z0-9_-]+$"}
+        additionalProperties: {$ref: "#/$defs/run"}

@@ -1,0 +1,56 @@
+"""``orbsfm train``: one configured run, resumable, from the stores only.
+
+Work state (latest and best checkpoints, the loss log) lives in ``{out}/train``
+and survives a killed job; when the run completes, the finished files are
+copied to ``{out}`` (the rule's protected outputs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+from pathlib import Path
+
+from orbsfm.data.snippets import SnippetDataset
+from orbsfm.train.options import RunOptions
+from orbsfm.train.trainer import Trainer
+
+
+def _stores(names: list[str], prepared_dir: Path, orb_dir: Path, uses_orb: bool):
+    prep = [prepared_dir / f"{n}.zarr" for n in names]
+    orb = [orb_dir / f"{n}.zarr" for n in names] if uses_orb else None
+    return prep, orb
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+    import yaml
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    opt = RunOptions.from_mapping(json.loads(args.options))
+    manifest = json.loads(Path(args.manifest).read_text())
+    prep_dir, orb_dir, out = Path(args.prepared_dir), Path(args.orb_dir), Path(args.out)
+    train_set = SnippetDataset(*_stores(manifest["train"], prep_dir, orb_dir, opt.uses_orb))
+    val_set = SnippetDataset(*_stores(manifest["val"], prep_dir, orb_dir, opt.uses_orb)) if manifest["val"] else None
+    work = out / "train"
+    work.mkdir(parents=True, exist_ok=True)
+    resolved = {"options": opt.to_dict(), "manifest": str(args.manifest), "prepared_dir": str(prep_dir),
+                "orb_dir": str(orb_dir), "train_stores": manifest["train"], "val_stores": manifest["val"],
+                "train_snippets": len(train_set), "val_snippets": 0 if val_set is None else len(val_set)}
+    (work / "config.yaml").write_text(yaml.safe_dump(resolved, sort_keys=False))
+    trainer = Trainer(opt, train_set, val_set, work, device=args.device)
+    trainer.resume()
+    trainer.train(progress=not args.quiet)
+    if val_set is not None:
+        trainer.validate_and_keep_best()
+    elif not (work / "checkpoint_best.pt").exists():
+        trainer.save_checkpoint("best")  # no validation drives: the last weights are the best we know
+    for name in ("checkpoint_latest.pt", "checkpoint_best.pt", "log.csv", "config.yaml"):
+        tmp = out / f".{name}.tmp"
+        shutil.copyfile(work / name, tmp)
+        os.replace(tmp, out / name)
+    print(f"{out}: {trainer.iteration} iterations, best validation loss {trainer.best_val:.5f}")
+    return 0

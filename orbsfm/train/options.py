@@ -1,0 +1,79 @@
+"""Options of one training run, grouped by purpose, saved beside every checkpoint."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any, Mapping
+
+POSENETS = ("baseline", "concat", "attention")
+
+
+@dataclass(frozen=True)
+class LossWeights:
+    """Weights of the loss terms (paper: photometric 1, smoothness 0.1, geometry 0.5)."""
+
+    photometric: float = 1.0
+    smoothness: float = 0.1
+    geometry: float = 0.5
+
+
+@dataclass(frozen=True)
+class DensifyOptions:
+    """How sparse ORB becomes the 33-channel tensor (released-code quirks off)."""
+
+    flag_value: float = 1.0
+    rounding: str = "round"
+    collisions: str = "max_response"
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """One training run. Paper settings: attention PoseNet, ResNet-50 DepthNet,
+    Adam 1e-4, batch 4, 200,000 iterations, horizontal flip, 832x256."""
+
+    posenet: str = "attention"
+    depth_encoder: int = 50
+    iterations: int = 200_000
+    batch_size: int = 4
+    lr: float = 1e-4
+    seed: int = 0
+    flip: bool = True
+    snippet_length: int = 3
+    weights: LossWeights = field(default_factory=LossWeights)
+    densify: DensifyOptions = field(default_factory=DensifyOptions)
+    val_every: int = 1000
+    val_snippets: int = 64
+    checkpoint_every: int = 1000
+    num_workers: int = 2
+    amp: bool = False
+    pretrained: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.posenet not in POSENETS:
+            raise ValueError(f"posenet must be one of {POSENETS}, got {self.posenet!r}")
+        if self.depth_encoder not in (18, 50):
+            raise ValueError(f"depth_encoder must be 18 or 50, got {self.depth_encoder}")
+        if self.snippet_length != 3:
+            raise ValueError("training snippets have 3 frames (target in the middle)")
+        if min(self.iterations, self.batch_size, self.val_every, self.checkpoint_every) < 1:
+            raise ValueError("iterations, batch_size, val_every and checkpoint_every must be positive")
+
+    @property
+    def uses_orb(self) -> bool:
+        return self.posenet != "baseline"
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> "RunOptions":
+        known = {f.name for f in fields(cls)}
+        unknown = set(values) - known
+        if unknown:
+            raise ValueError(f"unknown training option(s): {sorted(unknown)}")
+        values = dict(values)
+        if isinstance(values.get("weights"), Mapping):
+            values["weights"] = LossWeights(**values["weights"])
+        if isinstance(values.get("densify"), Mapping):
+            values["densify"] = DensifyOptions(**values["densify"])
+        return cls(**values)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)

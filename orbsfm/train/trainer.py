@@ -1,0 +1,248 @@
+"""The training loop of ORB-SfMLearner, read like the paper's section III.
+
+One Trainer owns the networks, the optimizer and the loop; its short methods
+are the steps of an iteration: ``process_batch`` (flip, normalise, densify ORB
+on the device), ``predict_depths``, ``predict_poses``, ``compute_losses``,
+then ``log`` and ``save_checkpoint``.
+
+Reproducibility: the batch of iteration i and its flips are pure functions of
+(seed, i) (see :mod:`orbsfm.train.sampler`), and the latest checkpoint holds
+the networks, the optimizer and the iteration, so resuming after a kill
+continues to the same weights as an uninterrupted run (exact on the CPU).
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from orbsfm.data.snippets import SnippetDataset
+from orbsfm.errors import OrbsfmError
+from orbsfm.orb.dense import densify
+from orbsfm.train.checkpoint import load_checkpoint, save_checkpoint
+from orbsfm.train.options import RunOptions
+from orbsfm.train.sampler import IterationBatchSampler
+
+log = logging.getLogger(__name__)
+
+RGB_MEAN, RGB_STD = 0.45, 0.225  # SC-SfMLearner's normalisation
+LOSS_TERMS = ("total", "photometric", "smoothness", "geometry")
+
+
+class TrainingDiverged(OrbsfmError):
+    """A loss became NaN or infinite."""
+
+
+class Trainer:
+    """Train DepthNet and a PoseNet on snippets from the stores.
+
+    Args:
+        options: the run's options.
+        train_set, val_set: snippet datasets (val may be None).
+        out_dir: ``models/{run}``: checkpoint_latest.pt, checkpoint_best.pt, log.csv.
+        device: "cuda", "cpu" or None (CUDA when present).
+    """
+
+    def __init__(self, options: RunOptions, train_set: SnippetDataset, val_set: SnippetDataset | None,
+                 out_dir: str | Path, device: str | None = None) -> None:
+        from orbsfm.models.depth import DepthNet
+        from orbsfm.models.pose import make_posenet
+
+        self.opt = options
+        self.train_set, self.val_set = train_set, val_set
+        self.out = Path(out_dir)
+        self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+        torch.manual_seed(options.seed)
+        self.depth_net = DepthNet(options.depth_encoder, pretrained_path=options.pretrained).to(self.device)
+        self.pose_net = make_posenet(options.posenet, pretrained_path=options.pretrained).to(self.device)
+        self.parameters = list(self.depth_net.parameters()) + list(self.pose_net.parameters())
+        self.optimizer = torch.optim.Adam(self.parameters, lr=options.lr)
+        self.scaler = torch.amp.GradScaler("cuda", enabled=options.amp and self.device.type == "cuda")
+        self.iteration = 0
+        self.best_val = math.inf
+
+    # ------------------------------------------------------------------ steps
+    def process_batch(self, batch: dict[str, Any], iteration: int | None) -> dict[str, torch.Tensor]:
+        """Move a batch to the device; flip (training) and normalise; densify ORB.
+
+        Returns ``rgb`` (B, 3, 3, H, W) in [0, 1] for the losses, ``net_rgb`` the
+        normalised copy the networks see, ``orb`` (B, 3, 33, H, W) or None, ``K``.
+        """
+        rgb = batch["rgb"].to(self.device, non_blocking=True)
+        b, l, _, h, w = rgb.shape
+        K = batch["K"].to(self.device).clone()
+        orb = None
+        if self.opt.uses_orb:
+            flat = lambda key: batch[key].flatten(0, 1).to(self.device, non_blocking=True)
+            orb = densify(flat("orb_xy"), flat("orb_descriptors"), flat("orb_response"), flat("orb_count"),
+                          h, w, flag_value=self.opt.densify.flag_value, rounding=self.opt.densify.rounding,
+                          collisions=self.opt.densify.collisions).view(b, l, 33, h, w)
+        if iteration is not None and self.opt.flip:
+            g = torch.Generator().manual_seed(self.opt.seed * 7919 + iteration)
+            flip = (torch.rand(b, generator=g) < 0.5).to(self.device)
+            rgb = torch.where(flip[:, None, None, None, None], rgb.flip(-1), rgb)
+            if orb is not None:  # flip the finished map, as the released code does
+                orb = torch.where(flip[:, None, None, None, None], orb.flip(-1), orb)
+            K[flip, 0, 2] = (w - 1) - K[flip, 0, 2]
+        return {"rgb": rgb, "net_rgb": (rgb - RGB_MEAN) / RGB_STD, "orb": orb, "K": K}
+
+    def predict_depths(self, net_rgb: torch.Tensor) -> torch.Tensor:
+        """(B, L, 3, H, W) -> depth (B, L, 1, H, W) = 1 / disparity."""
+        b, l = net_rgb.shape[:2]
+        disp = self.depth_net(net_rgb.flatten(0, 1))
+        return (1.0 / disp).view(b, l, 1, *disp.shape[-2:])
+
+    def predict_poses(self, net_rgb: torch.Tensor, orb: torch.Tensor | None) -> dict[str, torch.Tensor]:
+        """Forward (target -> reference) and inverse (reference -> target) poses, (B, 6) each,
+        for references 0 and 2 around the target 1: keys ``tgt_to_ref0``, ``ref0_to_tgt``, ..."""
+        out = {}
+        for ref in (0, 2):
+            for name, a, c in ((f"tgt_to_ref{ref}", 1, ref), (f"ref{ref}_to_tgt", ref, 1)):
+                rgb_pair = torch.cat([net_rgb[:, a], net_rgb[:, c]], 1)
+                orb_pair = None if orb is None else torch.cat([orb[:, a], orb[:, c]], 1)
+                out[name] = self.pose_net(rgb_pair, orb_pair)
+        return out
+
+    def compute_losses(self, inputs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        from orbsfm.models.losses import snippet_loss
+
+        depths = self.predict_depths(inputs["net_rgb"])
+        poses = self.predict_poses(inputs["net_rgb"], inputs["orb"])
+        w = self.opt.weights
+        return snippet_loss(inputs["rgb"], depths, poses, inputs["K"],
+                            weights=(w.photometric, w.smoothness, w.geometry))
+
+    # ------------------------------------------------------------------- loop
+    def _loader(self, start: int, stop: int):
+        sampler = IterationBatchSampler(len(self.train_set), self.opt.batch_size, self.opt.seed, start, stop)
+        return torch.utils.data.DataLoader(self.train_set, batch_sampler=sampler, num_workers=self.opt.num_workers,
+                                           pin_memory=self.device.type == "cuda",
+                                           persistent_workers=False)
+
+    def train(self, stop_at: int | None = None, progress: bool = True) -> None:
+        """Train from ``self.iteration`` to ``options.iterations`` (or ``stop_at``)."""
+        from tqdm import tqdm
+
+        stop = min(self.opt.iterations, stop_at or self.opt.iterations)
+        if self.iteration >= stop:
+            return
+        self.depth_net.train()
+        self.pose_net.train()
+        bar = tqdm(total=stop - self.iteration, desc=f"train {self.out.name}", unit="it", disable=not progress,
+                   mininterval=1.0)
+        t_wait = t_start = time.perf_counter()
+        waited = 0.0
+        for batch in self._loader(self.iteration, stop):
+            waited += time.perf_counter() - t_wait
+            losses = self.step(batch)
+            self.iteration += 1
+            self.log(losses, waited, time.perf_counter() - t_start)
+            bar.set_postfix({k: f"{v:.4f}" for k, v in losses.items()}, refresh=False)
+            bar.update(1)
+            if self.val_set is not None and self.iteration % self.opt.val_every == 0:
+                self.validate_and_keep_best()
+            if self.iteration % self.opt.checkpoint_every == 0 or self.iteration == stop:
+                self.save_checkpoint("latest")
+            t_wait = time.perf_counter()
+        bar.close()
+
+    def step(self, batch: dict[str, Any]) -> dict[str, float]:
+        inputs = self.process_batch(batch, self.iteration)
+        with torch.autocast(self.device.type, enabled=self.scaler.is_enabled()):
+            losses = self.compute_losses(inputs)
+        values = {k: float(losses[k].detach()) for k in LOSS_TERMS}
+        if not all(math.isfinite(v) for v in values.values()):
+            raise TrainingDiverged(
+                f"{self.out}: loss became non-finite at iteration {self.iteration + 1} "
+                f"({', '.join(f'{k}={v}' for k, v in values.items())}); the last good checkpoint "
+                f"{self.out / 'checkpoint_latest.pt'} is kept, unchanged")
+        self.optimizer.zero_grad(set_to_none=True)
+        self.scaler.scale(losses["total"]).backward()
+        self.scaler.step(self.optimizer)
+        self.scaler.update()
+        return values
+
+    @torch.no_grad()
+    def validate(self) -> float:
+        """Mean total loss over the first ``val_snippets`` validation snippets (no flip)."""
+        assert self.val_set is not None
+        self.depth_net.eval()
+        self.pose_net.eval()
+        n = min(len(self.val_set), self.opt.val_snippets)
+        total, count = 0.0, 0
+        for start in range(0, n, self.opt.batch_size):
+            items = [self.val_set[i] for i in range(start, min(n, start + self.opt.batch_size))]
+            batch = torch.utils.data.default_collate(items)
+            losses = self.compute_losses(self.process_batch(batch, None))
+            total += float(losses["total"]) * len(items)
+            count += len(items)
+        self.depth_net.train()
+        self.pose_net.train()
+        return total / max(count, 1)
+
+    def validate_and_keep_best(self) -> None:
+        val = self.validate()
+        self._append_csv({"iteration": self.iteration, "val_total": val})
+        if val < self.best_val:
+            self.best_val = val
+            self.save_checkpoint("best")
+
+    # ------------------------------------------------------------ bookkeeping
+    def log(self, losses: dict[str, float], waited_s: float, elapsed_s: float) -> None:
+        self._append_csv({"iteration": self.iteration, **losses, "lr": self.optimizer.param_groups[0]["lr"],
+                          "data_wait_s": round(waited_s, 4), "elapsed_s": round(elapsed_s, 4)})
+
+    CSV_FIELDS = ("iteration", *LOSS_TERMS, "val_total", "lr", "data_wait_s", "elapsed_s")
+
+    def _append_csv(self, row: dict[str, Any]) -> None:
+        path = self.out / "log.csv"
+        new = not path.exists()
+        self.out.mkdir(parents=True, exist_ok=True)
+        with path.open("a", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=self.CSV_FIELDS)
+            if new:
+                writer.writeheader()
+            writer.writerow(row)
+
+    def state(self) -> dict[str, Any]:
+        return {"depth_net": self.depth_net.state_dict(), "pose_net": self.pose_net.state_dict(),
+                "optimizer": self.optimizer.state_dict(), "scaler": self.scaler.state_dict(),
+                "iteration": self.iteration, "best_val": self.best_val, "options": self.opt.to_dict()}
+
+    def save_checkpoint(self, kind: str) -> Path:
+        path = self.out / f"checkpoint_{kind}.pt"
+        save_checkpoint(path, self.state())
+        return path
+
+    def resume(self, path: str | Path | None = None) -> bool:
+        """Load the latest checkpoint if there is one; drop log rows written after it."""
+        path = Path(path) if path else self.out / "checkpoint_latest.pt"
+        if not path.is_file():
+            return False
+        state = load_checkpoint(path)
+        self.depth_net.load_state_dict(state["depth_net"])
+        self.pose_net.load_state_dict(state["pose_net"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.scaler.load_state_dict(state["scaler"])
+        self.iteration = int(state["iteration"])
+        self.best_val = float(state["best_val"])
+        self._truncate_log(self.iteration)
+        log.info("resumed %s at iteration %d", path, self.iteration)
+        return True
+
+    def _truncate_log(self, iteration: int) -> None:
+        path = self.out / "log.csv"
+        if not path.exists():
+            return
+        with path.open(newline="") as f:
+            rows = [r for r in csv.DictReader(f) if int(r["iteration"]) <= iteration]
+        with path.open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=self.CSV_FIELDS)
+            writer.writeheader()
+            writer.writerows(rows)

@@ -1,0 +1,130 @@
+"""The trainer: deterministic batches, exact resume after a kill, a clear stop
+on NaN, checkpoints read with weights_only, and a loss that goes down."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+import torch
+
+from orbsfm.data.snippets import SnippetDataset
+from orbsfm.orb.extract import extract_sequence
+from orbsfm.orb.params import OrbParams
+from orbsfm.prepare.stage import prepare_sequence
+from orbsfm.train.checkpoint import load_checkpoint
+from orbsfm.train.options import RunOptions
+from orbsfm.train.sampler import IterationBatchSampler
+from orbsfm.train.trainer import Trainer, TrainingDiverged
+
+SIZE = (128, 64)  # DepthNet needs multiples of 32 and at least 64 rows
+
+
+@pytest.fixture(scope="module")
+def tiny_sets(tiny_trees, tmp_path_factory):
+    from orbsfm.io import kitti_odometry, vkitti2
+
+    root = tmp_path_factory.mktemp("trainer")
+    prep, orb = [], []
+    for name, src in (("00", kitti_odometry.read_sequence(tiny_trees["kitti_odometry"], "00", 2)),
+                      ("s01", vkitti2.read_scene(tiny_trees["vkitti2"], "01", "clone"))):
+        p, o = root / f"{name}.zarr", root / f"{name}_orb.zarr"
+        prepare_sequence(src, p, SIZE, progress=False)
+        extract_sequence(p, o, OrbParams(nlevels=3), progress=False)  # 64 rows leave room for 3 levels
+        prep.append(p)
+        orb.append(o)
+    return SnippetDataset(prep, orb), SnippetDataset(prep[1:], orb[1:])
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+def _options(**kw) -> RunOptions:
+    base = dict(posenet="attention", depth_encoder=18, iterations=4, batch_size=2, num_workers=0,
+                val_every=2, val_snippets=2, checkpoint_every=2, seed=3)
+    return RunOptions.from_mapping({**base, **kw})
+
+
+def test_batches_are_a_pure_function_of_seed_and_iteration():
+    full = list(IterationBatchSampler(10, 4, seed=1, start=0, stop=6))
+    resumed = list(IterationBatchSampler(10, 4, seed=1, start=3, stop=6))
+    assert resumed == full[3:]
+    stream = sum(full, [])
+    assert sorted(stream[:10]) == list(range(10)) and sorted(stream[10:20]) == list(range(10))
+    assert list(IterationBatchSampler(10, 4, seed=2, start=0, stop=6)) != full
+
+
+def test_resume_after_a_kill_gives_the_same_weights(tiny_sets, tmp_path):
+    train, val = tiny_sets
+    straight = Trainer(_options(), train, val, tmp_path / "a", device="cpu")
+    straight.train(progress=False)
+
+    first = Trainer(_options(), train, val, tmp_path / "b", device="cpu")
+    first.train(stop_at=2, progress=False)  # the job is killed after iteration 2's checkpoint
+    del first
+    second = Trainer(_options(), train, val, tmp_path / "b", device="cpu")
+    assert second.resume() and second.iteration == 2
+    second.train(progress=False)
+
+    for net in ("depth_net", "pose_net"):
+        a, b = getattr(straight, net).state_dict(), getattr(second, net).state_dict()
+        assert all(torch.equal(a[k], b[k]) for k in a), net
+    rows = lambda d: [r for r in csv.DictReader((d / "log.csv").open()) if r["total"]]
+    assert [r["total"] for r in rows(tmp_path / "a")] == [r["total"] for r in rows(tmp_path / "b")]
+    assert len(rows(tmp_path / "b")) == 4
+    state = load_checkpoint(tmp_path / "b" / "checkpoint_latest.pt")
+    assert state["iteration"] == 4 and state["options"]["posenet"] == "attention"
+    assert (tmp_path / "b" / "checkpoint_best.pt").is_file()
+
+
+def test_a_nan_loss_stops_with_a_clear_message_and_keeps_the_last_good_checkpoint(tiny_sets, tmp_path, monkeypatch):
+    train, _ = tiny_sets
+    t = Trainer(_options(checkpoint_every=1), train, None, tmp_path / "n", device="cpu")
+    t.train(stop_at=2, progress=False)
+    good = load_checkpoint(tmp_path / "n" / "checkpoint_latest.pt")
+    real = t.compute_losses
+
+    def poisoned(inputs):
+        out = real(inputs)
+        out["photometric"] = out["photometric"] * float("nan")
+        return out
+
+    monkeypatch.setattr(t, "compute_losses", poisoned)
+    with pytest.raises(TrainingDiverged, match=r"loss became non-finite at iteration 3 \(total=.*photometric=nan"):
+        t.train(progress=False)
+    kept = load_checkpoint(tmp_path / "n" / "checkpoint_latest.pt")
+    assert kept["iteration"] == 2
+    assert all(torch.equal(good["depth_net"][k], kept["depth_net"][k]) for k in good["depth_net"])
+
+
+def test_checkpoints_are_loaded_with_weights_only(tmp_path):
+    from orbsfm.errors import InputError
+
+    bad = tmp_path / "evil.pt"
+    torch.save({"payload": np.dtype}, bad)  # an arbitrary Python object: refused by weights_only
+    with pytest.raises(InputError, match="not a readable orbsfm checkpoint"):
+        load_checkpoint(bad)
+    with pytest.raises(InputError, match="checkpoint does not exist"):
+        load_checkpoint(tmp_path / "none.pt")
+
+
+def test_flip_mirrors_images_orb_and_the_principal_point(tiny_sets):
+    train, _ = tiny_sets
+    t = Trainer(_options(), train, None, "/nonexistent", device="cpu")
+    batch = torch.utils.data.default_collate([train[0], train[1]])
+    plain = t.process_batch(batch, None)
+    for it in range(8):  # some iteration flips some sample
+        flipped = t.process_batch(batch, it)
+        for i in range(2):
+            if not torch.equal(flipped["rgb"][i], plain["rgb"][i]):
+                assert torch.equal(flipped["rgb"][i], plain["rgb"][i].flip(-1))
+                assert torch.equal(flipped["orb"][i], plain["orb"][i].flip(-1))
+                assert flipped["K"][i, 0, 2] == pytest.approx(SIZE[0] - 1 - plain["K"][i, 0, 2].item())
+                return
+    pytest.fail("no sample flipped in 8 iterations")

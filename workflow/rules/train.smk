@@ -1,0 +1,34 @@
+# stores + manifest -> models/{run}/ (checkpoints, loss log, resolved options).
+# Work state lives in models/{run}/train/ (not an output), so a killed job
+# resumes from its latest checkpoint; the finished files are protected.
+if "training" in config and RAW is not None:
+
+    rule train:
+        output:
+            best=protected("models/{run}/checkpoint_best.pt"),
+            latest=protected("models/{run}/checkpoint_latest.pt"),
+            log=protected("models/{run}/log.csv"),
+            config=protected("models/{run}/config.yaml"),
+        input:
+            manifest="prepared/kitti_raw/manifest.json",
+            prepared=kitti_raw_training_stores("prepared"),
+            orb=kitti_raw_training_stores("orb"),
+            src=sources("orbsfm.cli.train"),
+        params:
+            options=lambda w: run_options(w.run),
+            prepared_dir=lambda w, input: parent(input.manifest),
+            orb_dir=lambda w, input: parent(input.orb[0]),
+            out=lambda w, output: parent(output.best),
+        wildcard_constraints:
+            run="|".join(config["training"]["runs"]),
+        threads: 2
+        resources:
+            gpu=1,
+        log:
+            "logs/train/{run}.log",
+        conda:
+            ENV
+        shell:
+            "orbsfm train --manifest {input.manifest} --prepared-dir {params.prepared_dir} "
+            "--orb-dir {params.orb_dir} --options {params.options:q} --out {params.out} "
+            "--threads {threads} > {log} 2>&1"
