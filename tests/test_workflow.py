@@ -37,17 +37,23 @@ TINY = {
     "orb": {"nfeatures": 1000, "scale_factor": 2.0, "nlevels": 8, "edge_threshold": 31, "first_level": 0,
             "wta_k": 2, "score_type": "harris", "patch_size": 31, "fast_threshold": 20, "gray": "rgb"},
 }
+TINY["training"] = {
+    "defaults": {"depth_encoder": 18, "iterations": 2, "batch_size": 2, "num_workers": 0, "val_every": 2,
+                 "val_snippets": 2, "checkpoint_every": 1},
+    "runs": {"baseline": {"posenet": "baseline"}, "attention": {"posenet": "attention"}},
+}
 ORB_ID = "c19566eee6"  # the default ORB parameters (tests/test_orb.py pins it)
 
 
 def snakemake(workdir: Path, *args: str, config: str = "tiny.yaml") -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(workdir / "Snakefile"), "-d", str(workdir),
-           "--configfile", str(workdir / "config" / config), *args]
+    # --configfile takes several values: keep it last, after the targets
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(workdir / "Snakefile"), "-d", str(workdir), *args,
+           "--configfile", str(workdir / "config" / config)]
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
-    return subprocess.run(cmd, capture_output=True, text=True, env=env)
+    return subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=workdir)
 
 
-def planned(workdir: Path, changes: dict | None = None) -> dict[str, int]:
+def planned(workdir: Path, changes: dict | None = None, *targets: str) -> dict[str, int]:
     """Jobs a dry run would execute, by rule (with ``changes`` merged into the config)."""
     config = "tiny.yaml"
     if changes:
@@ -59,7 +65,7 @@ def planned(workdir: Path, changes: dict | None = None) -> dict[str, int]:
             node[keys[-1]] = value
         (workdir / "config" / "changed.yaml").write_text(yaml.safe_dump(cfg))
         config = "changed.yaml"
-    res = snakemake(workdir, "-n", "--quiet", "rules", config=config)
+    res = snakemake(workdir, *targets, "-n", "--quiet", "rules", config=config)
     assert res.returncode == 0, res.stderr
     counts = {}
     for line in res.stdout.splitlines():
@@ -178,3 +184,21 @@ def test_lint_is_clean():
     res = subprocess.run([sys.executable, "-m", "snakemake", "--lint"], cwd=REPO, capture_output=True, text=True)
     assert res.returncode == 0
     assert "Lints for" not in res.stdout + res.stderr
+
+
+def test_training_rule_writes_protected_checkpoints(workdir):
+    from orbsfm.train.checkpoint import load_checkpoint
+
+    target = "models/baseline/checkpoint_best.pt"
+    res = snakemake(workdir, "--cores", "2", target)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    out = workdir / "models" / "baseline"
+    state = load_checkpoint(out / "checkpoint_latest.pt")
+    assert state["iteration"] == 2 and state["options"]["posenet"] == "baseline"
+    for name in ("checkpoint_best.pt", "checkpoint_latest.pt", "log.csv", "config.yaml"):
+        assert not (out / name).stat().st_mode & 0o222, name  # protected: read-only
+    cfg = yaml.safe_load((out / "config.yaml").read_text())
+    assert cfg["options"]["iterations"] == 2 and len(cfg["train_stores"]) == 2
+    assert planned(workdir, None, target) == {}
+    # a training-only change schedules training and nothing upstream of it
+    assert planned(workdir, {("training", "defaults", "lr"): 2e-4}, target) == {"train": 1}
