@@ -128,3 +128,19 @@ def test_flip_mirrors_images_orb_and_the_principal_point(tiny_sets):
                 assert flipped["K"][i, 0, 2] == pytest.approx(SIZE[0] - 1 - plain["K"][i, 0, 2].item())
                 return
     pytest.fail("no sample flipped in 8 iterations")
+
+
+def test_overfitting_one_snippet_cuts_the_photometric_loss_by_half(tiny_sets, tmp_path):
+    """The issue asks for half in 200 steps; on the synthetic world 30 already do it
+    (benchmarks/bench_train.py runs the full 200: see docs/BENCHMARKS.md)."""
+    train, _ = tiny_sets
+    one = torch.utils.data.Subset(SnippetDataset([train.prepared[0]]), [0])  # one snippet, RGB only
+    t = Trainer(_options(posenet="baseline", iterations=30, batch_size=1, flip=False, checkpoint_every=1000),
+                one, None, tmp_path / "o", device="cpu")
+    batch = torch.utils.data.default_collate([one[0]])
+    with torch.no_grad():
+        before = float(t.compute_losses(t.process_batch(batch, None))["photometric"])
+    t.train(progress=False)
+    with torch.no_grad():
+        after = float(t.compute_losses(t.process_batch(batch, None))["photometric"])
+    assert after < 0.5 * before, (before, after)
