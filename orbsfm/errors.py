@@ -23,3 +23,12 @@ class InputError(OrbsfmError):
 
 class ConfigError(OrbsfmError):
     """The configuration does not match the schema or names missing folders."""
+
+
+def check_known_fields(cls: type, values: "dict", what: str) -> None:
+    """Raise ValueError naming keys of ``values`` that are not fields of dataclass ``cls``."""
+    from dataclasses import fields
+
+    unknown = set(values) - {f.name for f in fields(cls)}
+    if unknown:
+        raise ValueError(f"unknown {what}(s): {sorted(unknown)}")

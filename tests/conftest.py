@@ -41,3 +41,21 @@ def tiny_trees(tmp_path_factory) -> dict[str, Path]:
     layouts.write_vkitti2_scene(root / "vkitti2" / "Scene01", layouts.make_drive(13, TINY_FRAMES, stops=False),
                                 ["clone", "fog"])
     return {"root": root, "kitti_raw": raw, "kitti_odometry": root / "kitti_odometry", "vkitti2": root / "vkitti2"}
+
+
+def make_stores(trees: dict[str, Path], root: Path, size: tuple[int, int], orb_params=None):
+    """Prepared + ORB stores of the tiny odometry 00 and vKITTI2 Scene01/clone sequences."""
+    from orbsfm.io import kitti_odometry, vkitti2
+    from orbsfm.orb.extract import extract_sequence
+    from orbsfm.orb.params import OrbParams
+    from orbsfm.prepare.stage import prepare_sequence
+
+    prep, orb = [], []
+    for name, src in (("00", kitti_odometry.read_sequence(trees["kitti_odometry"], "00", 2)),
+                      ("Scene01_clone", vkitti2.read_scene(trees["vkitti2"], "01", "clone"))):
+        p, o = root / f"{name}.zarr", root / f"{name}_orb.zarr"
+        prepare_sequence(src, p, size, progress=False)
+        extract_sequence(p, o, orb_params or OrbParams(), progress=False)
+        prep.append(p)
+        orb.append(o)
+    return prep, orb

@@ -6,29 +6,16 @@ import numpy as np
 import pytest
 import torch
 
+from conftest import make_stores
 from orbsfm.data.snippets import SnippetDataset
 from orbsfm.io.store import open_prepared
 from orbsfm.orb.dense import densify
-from orbsfm.orb.extract import extract_sequence
-from orbsfm.orb.params import OrbParams
 from orbsfm.orb.store import open_orb
-from orbsfm.prepare.stage import prepare_sequence
 
 
 @pytest.fixture(scope="module")
 def stores(tiny_trees, tmp_path_factory):
-    from orbsfm.io import kitti_odometry, vkitti2
-
-    root = tmp_path_factory.mktemp("snippets")
-    prep, orb = [], []
-    for name, src in (("00", kitti_odometry.read_sequence(tiny_trees["kitti_odometry"], "00", 2)),
-                      ("Scene01_clone", vkitti2.read_scene(tiny_trees["vkitti2"], "01", "clone"))):
-        p, o = root / f"{name}.zarr", root / f"{name}_orb.zarr"
-        prepare_sequence(src, p, (416, 128), progress=False)
-        extract_sequence(p, o, OrbParams(), progress=False)
-        prep.append(p)
-        orb.append(o)
-    return prep, orb
+    return make_stores(tiny_trees, tmp_path_factory.mktemp("snippets"), (416, 128))
 
 
 def test_snippets_cover_every_window_of_every_sequence(stores):

@@ -9,10 +9,9 @@ import numpy as np
 import pytest
 import torch
 
+from conftest import make_stores
 from orbsfm.data.snippets import SnippetDataset
-from orbsfm.orb.extract import extract_sequence
 from orbsfm.orb.params import OrbParams
-from orbsfm.prepare.stage import prepare_sequence
 from orbsfm.train.checkpoint import load_checkpoint
 from orbsfm.train.options import RunOptions
 from orbsfm.train.sampler import IterationBatchSampler
@@ -23,17 +22,8 @@ SIZE = (128, 64)  # DepthNet needs multiples of 32 and at least 64 rows
 
 @pytest.fixture(scope="module")
 def tiny_sets(tiny_trees, tmp_path_factory):
-    from orbsfm.io import kitti_odometry, vkitti2
-
-    root = tmp_path_factory.mktemp("trainer")
-    prep, orb = [], []
-    for name, src in (("00", kitti_odometry.read_sequence(tiny_trees["kitti_odometry"], "00", 2)),
-                      ("s01", vkitti2.read_scene(tiny_trees["vkitti2"], "01", "clone"))):
-        p, o = root / f"{name}.zarr", root / f"{name}_orb.zarr"
-        prepare_sequence(src, p, SIZE, progress=False)
-        extract_sequence(p, o, OrbParams(nlevels=3), progress=False)  # 64 rows leave room for 3 levels
-        prep.append(p)
-        orb.append(o)
+    # 64 rows leave room for 3 ORB pyramid levels at scale factor 2
+    prep, orb = make_stores(tiny_trees, tmp_path_factory.mktemp("trainer"), SIZE, OrbParams(nlevels=3))
     return SnippetDataset(prep, orb), SnippetDataset(prep[1:], orb[1:])
 
 

@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any, Mapping
+
+from orbsfm.errors import check_known_fields
 
 GRAY_MODES = ("rgb", "bgr")  # bgr: the released code's quirk, an RGB array converted as if BGR
 SCORE_TYPES = ("harris", "fast")
@@ -41,10 +43,7 @@ class OrbParams:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> "OrbParams":
-        known = {f.name for f in fields(cls)}
-        unknown = set(values) - known
-        if unknown:
-            raise ValueError(f"unknown ORB parameter(s): {sorted(unknown)}")
+        check_known_fields(cls, dict(values), "ORB parameter")
         return cls(**values)
 
     def canonical(self) -> str:

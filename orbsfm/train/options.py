@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from typing import Any, Mapping
+
+from orbsfm.errors import check_known_fields
 
 POSENETS = ("baseline", "concat", "attention")
 
@@ -64,11 +66,8 @@ class RunOptions:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> "RunOptions":
-        known = {f.name for f in fields(cls)}
-        unknown = set(values) - known
-        if unknown:
-            raise ValueError(f"unknown training option(s): {sorted(unknown)}")
         values = dict(values)
+        check_known_fields(cls, values, "training option")
         if isinstance(values.get("weights"), Mapping):
             values["weights"] = LossWeights(**values["weights"])
         if isinstance(values.get("densify"), Mapping):
