@@ -158,10 +158,12 @@ class Trainer:
             losses = self.compute_losses(inputs)
         values = {k: float(losses[k].detach()) for k in LOSS_TERMS}
         if not all(math.isfinite(v) for v in values.values()):
+            latest = self.out / "checkpoint_latest.pt"
+            kept = (f"the last good checkpoint {latest} is kept, unchanged" if latest.exists()
+                    else "no checkpoint had been written yet")
             raise TrainingDiverged(
                 f"{self.out}: loss became non-finite at iteration {self.iteration + 1} "
-                f"({', '.join(f'{k}={v}' for k, v in values.items())}); the last good checkpoint "
-                f"{self.out / 'checkpoint_latest.pt'} is kept, unchanged")
+                f"({', '.join(f'{k}={v}' for k, v in values.items())}); {kept}")
         self.optimizer.zero_grad(set_to_none=True)
         self.scaler.scale(losses["total"]).backward()
         self.scaler.step(self.optimizer)
