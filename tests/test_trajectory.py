@@ -1,0 +1,59 @@
+"""Chaining, Umeyama alignment and ATE against exact answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from orbsfm.core.trajectory import align, ate, chain, constant_velocity, relative_to_first, umeyama
+from orbsfm.synth.rig import rigid, rot
+
+
+def _trajectory(n=30, seed=0):
+    rng = np.random.default_rng(seed)
+    poses = [np.eye(4)]
+    for _ in range(n - 1):
+        step = rigid(rot("y", rng.normal(0, 0.05)), np.array([rng.normal(0, 0.05), 0.0, 1.0 + rng.normal(0, 0.2)]))
+        poses.append(poses[-1] @ step)
+    return np.stack(poses)
+
+
+def test_chain_inverts_relative_poses():
+    gt = _trajectory()
+    rel = np.stack([np.linalg.inv(gt[i + 1]) @ gt[i] for i in range(len(gt) - 1)])  # T(t -> t+1)
+    assert np.allclose(chain(rel), gt, atol=1e-9)
+
+
+def test_umeyama_recovers_a_similarity_exactly():
+    rng = np.random.default_rng(1)
+    src = rng.normal(size=(50, 3))
+    R = rot("z", 0.4) @ rot("x", -0.2)
+    dst = 2.5 * src @ R.T + np.array([1.0, -2.0, 3.0])
+    s, R2, t = umeyama(src, dst)
+    assert s == pytest.approx(2.5) and np.allclose(R2, R) and np.allclose(t, [1, -2, 3])
+    assert umeyama(src, dst, with_scale=False)[0] == 1.0
+
+
+def test_ate_is_zero_for_a_similar_copy_only_under_7dof():
+    gt = _trajectory()
+    S = rigid(rot("y", 0.3), np.array([5.0, 0.0, -2.0]))
+    pred = S @ gt
+    pred[:, :3, 3] *= 0.5  # a monocular prediction at half scale, in another frame
+    assert ate(pred, gt, "7dof") < 1e-9
+    assert ate(pred, gt, "6dof") > 1.0 and ate(pred, gt, "none") > 1.0
+    assert ate(gt, gt, "none") == 0.0
+
+
+def test_constant_velocity_guess_fits_a_straight_drive_only():
+    straight = constant_velocity(20)
+    straight[:, 2, 3] *= 1.3
+    assert ate(constant_velocity(20), straight, "7dof") < 1e-9
+    assert ate(constant_velocity(30), _trajectory(30), "7dof") > 0.1
+
+
+def test_align_checks_its_inputs():
+    with pytest.raises(ValueError, match="alignment must be one of"):
+        align(np.tile(np.eye(4), (3, 1, 1)), np.tile(np.eye(4), (3, 1, 1)), "8dof")
+    with pytest.raises(ValueError, match="2 predicted poses for 3"):
+        align(np.tile(np.eye(4), (2, 1, 1)), np.tile(np.eye(4), (3, 1, 1)))
+    assert np.allclose(relative_to_first(_trajectory())[0], np.eye(4))
