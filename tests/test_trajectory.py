@@ -57,3 +57,39 @@ def test_align_checks_its_inputs():
     with pytest.raises(ValueError, match="2 predicted poses for 3"):
         align(np.tile(np.eye(4), (2, 1, 1)), np.tile(np.eye(4), (3, 1, 1)))
     assert np.allclose(relative_to_first(_trajectory())[0], np.eye(4))
+
+
+def test_predicted_trajectory_of_an_oracle_posenet_is_the_ground_truth(tiny_trees, tmp_path):
+    """A PoseNet that outputs the true T(t->t+1) vectors gives back the stored
+    trajectory: pins the pair order, the vector's meaning and the chaining."""
+    import torch
+
+    from orbsfm.data.snippets import SnippetDataset
+    from orbsfm.infer.trajectory import predict_trajectory
+    from orbsfm.io.kitti_odometry import read_sequence
+    from orbsfm.io.store import open_prepared
+    from orbsfm.models.geometry import mat2pose_vec
+    from orbsfm.prepare.stage import prepare_sequence
+
+    store = tmp_path / "00.zarr"
+    prepare_sequence(read_sequence(tiny_trees["kitti_odometry"], "00", 2), store, (128, 64), progress=False)
+    gt = open_prepared(store).poses
+    true_rel = np.stack([np.linalg.inv(gt[i + 1]) @ gt[i] for i in range(len(gt) - 1)])
+    vectors = mat2pose_vec(torch.from_numpy(true_rel))
+
+    class Oracle(torch.nn.Module):
+        uses_orb = False
+
+        def __init__(self):
+            super().__init__()
+            self.calls = 0
+
+        def forward(self, rgb_pair, orb_pair=None):
+            assert rgb_pair.shape[1] == 6 and orb_pair is None
+            out = vectors[self.calls : self.calls + len(rgb_pair)].float()
+            self.calls += len(rgb_pair)
+            return out
+
+    pred = predict_trajectory(Oracle(), SnippetDataset([store], length=2), batch_size=2)
+    assert ate(pred, gt, "none") < 1e-4
+    assert ate(pred[::-1].copy(), gt, "none") > 0.1  # the order matters

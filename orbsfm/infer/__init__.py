@@ -1,0 +1,1 @@
+"""Inference: relative poses of consecutive frames, chained into trajectories."""
