@@ -30,6 +30,15 @@ from orbsfm.errors import InputError
 from orbsfm.io.store import open_prepared
 from orbsfm.orb.store import open_orb
 
+# SC-SfMLearner's input normalisation of RGB in [0, 1], for every network input
+RGB_MEAN, RGB_STD = 0.45, 0.225
+
+
+def normalize_rgb(rgb):
+    """(..., 3, H, W) RGB in [0, 1] -> what the networks see: (rgb - 0.45) / 0.225."""
+    return (rgb - RGB_MEAN) / RGB_STD
+
+
 try:  # a Dataset subclass when torch is there; the class works without it
     from torch.utils.data import Dataset as _Base
 except ImportError:  # pragma: no cover

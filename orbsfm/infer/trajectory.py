@@ -6,11 +6,9 @@ import numpy as np
 import torch
 
 from orbsfm.core.trajectory import chain
-from orbsfm.data.snippets import SnippetDataset
+from orbsfm.data.snippets import SnippetDataset, normalize_rgb
 from orbsfm.models.geometry import pose_vec2mat, to_homogeneous
 from orbsfm.orb.dense import densify
-
-RGB_MEAN, RGB_STD = 0.45, 0.225
 
 
 @torch.no_grad()
@@ -30,7 +28,7 @@ def predict_trajectory(pose_net: torch.nn.Module, pairs: SnippetDataset, device:
     for start in range(0, len(pairs), batch_size):
         items = [pairs[i] for i in range(start, min(len(pairs), start + batch_size))]
         b = torch.utils.data.default_collate(items)
-        rgb = ((b["rgb"].to(device) - RGB_MEAN) / RGB_STD)  # (B, 2, 3, H, W)
+        rgb = normalize_rgb(b["rgb"].to(device))  # (B, 2, 3, H, W)
         orb = None
         if "orb_xy" in b and getattr(pose_net, "uses_orb", True):
             h, w = rgb.shape[-2:]

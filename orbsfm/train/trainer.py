@@ -22,7 +22,7 @@ from typing import Any
 
 import torch
 
-from orbsfm.data.snippets import SnippetDataset
+from orbsfm.data.snippets import SnippetDataset, normalize_rgb
 from orbsfm.errors import OrbsfmError
 from orbsfm.orb.dense import densify
 from orbsfm.train.checkpoint import load_checkpoint, save_checkpoint
@@ -31,7 +31,6 @@ from orbsfm.train.sampler import IterationBatchSampler
 
 log = logging.getLogger(__name__)
 
-RGB_MEAN, RGB_STD = 0.45, 0.225  # SC-SfMLearner's normalisation
 LOSS_TERMS = ("total", "photometric", "smoothness", "geometry")
 
 
@@ -90,7 +89,7 @@ class Trainer:
             if orb is not None:  # flip the finished map, as the released code does
                 orb = torch.where(flip[:, None, None, None, None], orb.flip(-1), orb)
             K[flip, 0, 2] = (w - 1) - K[flip, 0, 2]
-        return {"rgb": rgb, "net_rgb": (rgb - RGB_MEAN) / RGB_STD, "orb": orb, "K": K}
+        return {"rgb": rgb, "net_rgb": normalize_rgb(rgb), "orb": orb, "K": K}
 
     def predict_depths(self, net_rgb: torch.Tensor) -> torch.Tensor:
         """(B, L, 3, H, W) -> depth (B, L, 1, H, W) = 1 / disparity."""
