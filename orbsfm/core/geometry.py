@@ -42,6 +42,24 @@ def relative_pose(T_w_a: np.ndarray, T_w_b: np.ndarray) -> np.ndarray:
     return np.linalg.inv(T_w_b) @ T_w_a
 
 
+def _reproject(depth_a: np.ndarray, T_b_a: np.ndarray, K_a: np.ndarray, K_b: np.ndarray):
+    """Pixels of a moved into b: (map_x, map_y) float32 (-1 where invalid), valid, z in b."""
+    h, w = depth_a.shape
+    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    rays = np.linalg.inv(K_a) @ np.stack([u.ravel(), v.ravel(), np.ones(u.size)])
+    d = depth_a.astype(np.float64).ravel()
+    finite = np.isfinite(d) & (d > 0)
+    pts_b = T_b_a[:3, :3] @ (rays * np.where(finite, d, 1.0)) + T_b_a[:3, 3:4]
+    z = pts_b[2]
+    proj = K_b @ pts_b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ub, vb = proj[0] / z, proj[1] / z
+    valid = finite & (z > 1e-6) & (ub >= 0) & (ub <= w - 1) & (vb >= 0) & (vb <= h - 1)
+    map_x = np.where(valid, ub, -1).reshape(h, w).astype(np.float32)
+    map_y = np.where(valid, vb, -1).reshape(h, w).astype(np.float32)
+    return map_x, map_y, valid.reshape(h, w), np.where(valid, z, np.nan).reshape(h, w)
+
+
 def inverse_warp(
     image_b: np.ndarray,
     depth_a: np.ndarray,
@@ -61,30 +79,21 @@ def inverse_warp(
         warped (H, W, C), valid (H, W) bool (depth valid, in front of b and
         inside b's image), projected z-depth in b (H, W).
     """
+    warped, valid, z, _ = _warp(image_b, depth_a, T_b_a, K_a, K_a if K_b is None else K_b)
+    return warped, valid, z
+
+
+def _warp(image_b, depth_a, T_b_a, K_a, K_b):
     import cv2
 
-    K_b = K_a if K_b is None else K_b
     h, w = depth_a.shape
     if image_b.shape[:2] != (h, w):
         raise ValueError(f"image_b must be (H, W, C) with H, W = {h, w}; got {image_b.shape}")
-    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-    rays = np.linalg.inv(K_a) @ np.stack([u.ravel(), v.ravel(), np.ones(u.size)])
-    d = depth_a.astype(np.float64).ravel()
-    finite = np.isfinite(d) & (d > 0)
-    pts = rays * np.where(finite, d, 1.0)
-    pts_b = T_b_a[:3, :3] @ pts + T_b_a[:3, 3:4]
-    z = pts_b[2]
-    proj = K_b @ pts_b
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ub = proj[0] / z
-        vb = proj[1] / z
-    valid = finite & (z > 1e-6) & (ub >= 0) & (ub <= w - 1) & (vb >= 0) & (vb <= h - 1)
-    map_x = np.where(valid, ub, -1).reshape(h, w).astype(np.float32)
-    map_y = np.where(valid, vb, -1).reshape(h, w).astype(np.float32)
+    map_x, map_y, valid, z = _reproject(depth_a, T_b_a, K_a, K_b)
     warped = cv2.remap(image_b.astype(np.float32), map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     if warped.ndim == 2:
         warped = warped[..., None]
-    return warped, valid.reshape(h, w), np.where(valid, z, np.nan).reshape(h, w)
+    return warped, valid, z, (map_x, map_y)
 
 
 def photometric_check(
@@ -112,17 +121,8 @@ def photometric_check(
         img = np.asarray(img)
         return img.astype(np.float32) / 255.0 if img.dtype == np.uint8 else img.astype(np.float32)
 
-    warped, valid, z_b = inverse_warp(unit(image_b), depth_a, T_b_a, K_a, K_b)
+    warped, valid, z_b, (mx, my) = _warp(unit(image_b), depth_a, T_b_a, K_a, K_a if K_b is None else K_b)
     # depth b seen where a's pixels land: nearest sample avoids blending across edges
-    h, w = depth_a.shape
-    K_b = K_a if K_b is None else K_b
-    u, v = np.meshgrid(np.arange(w), np.arange(h))
-    rays = np.linalg.inv(K_a) @ np.stack([u.ravel(), v.ravel(), np.ones(u.size)])
-    pts = rays * np.where(valid.ravel(), depth_a.ravel(), 1.0)
-    pb = K_b @ (T_b_a[:3, :3] @ pts + T_b_a[:3, 3:4])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        mx = np.where(valid.ravel(), pb[0] / pb[2], -1).reshape(h, w).astype(np.float32)
-        my = np.where(valid.ravel(), pb[1] / pb[2], -1).reshape(h, w).astype(np.float32)
     db = np.where(np.isfinite(depth_b), depth_b, 1e9).astype(np.float32)
     d_land = cv2.remap(db, mx, my, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
     with np.errstate(invalid="ignore"):
