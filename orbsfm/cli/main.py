@@ -125,6 +125,23 @@ def _train(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(module="orbsfm.cli.train")
 
 
+def _evaluate(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("evaluate", help="ATE, KITTI segment errors and RPE of a KITTI pose file")
+    p.add_argument("--gt", required=True, help="ground-truth KITTI pose file (12 columns)")
+    p.add_argument("--pred", required=True, help="prediction: 12 columns, or 13 with the frame index first")
+    p.add_argument("--align", choices=["none", "scale", "6dof", "7dof"], default="7dof",
+                   help="alignment of the prediction to the ground truth (paper: 7dof)")
+    p.add_argument("--precision", choices=["double", "devkit"], default="double",
+                   help="double: kitti-odom-eval's arithmetic (the paper's numbers); devkit: the official "
+                        "C++ devkit's 32-bit floats, row for row")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.add_argument("--out", help="also write the JSON object to this file")
+    p.add_argument("--segments", help="write the per-segment rows here, in the devkit's errors/NN.txt format")
+    p.add_argument("--allow-missing", action="store_true",
+                   help="accept a 12-column prediction with fewer lines than the ground truth (frames 0..M-1)")
+    p.set_defaults(module="orbsfm.cli.evaluate")
+
+
 def _info(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("info", help="summarise prepared stores")
     p.add_argument("stores", nargs="+")
@@ -141,7 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"orbsfm {__version__}")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_synth, _prepare, _manifest, _orb, _train, _info):
+    for add in (_synth, _prepare, _manifest, _orb, _train, _evaluate, _info):
         add(sub)
     return parser
 

@@ -54,25 +54,33 @@ def umeyama(src: np.ndarray, dst: np.ndarray, with_scale: bool = True) -> tuple[
     return s, R, mu_d - s * R @ mu_s
 
 
-def align(pred: np.ndarray, gt: np.ndarray, mode: str = "7dof") -> np.ndarray:
-    """Prediction aligned to ground truth (both re-expressed relative to their first frame).
+def fit_alignment(pred: np.ndarray, gt: np.ndarray, mode: str = "7dof") -> tuple[float, np.ndarray, np.ndarray]:
+    """(s, R, t) with gt ~ s R pred + t on (N, 3) positions, for an alignment mode.
 
-    Modes: none; scale (positions scaled by the least-squares factor); 6dof
-    (rotation + translation); 7dof (Umeyama similarity, the paper's protocol).
+    none: (1, I, 0); scale: the least-squares factor alone; 6dof: Umeyama
+    without scale; 7dof: Umeyama similarity (the paper's protocol).
     """
     if mode not in ALIGNMENTS:
         raise ValueError(f"alignment must be one of {ALIGNMENTS}, got {mode!r}")
+    if mode == "none":
+        return 1.0, np.eye(3), np.zeros(3)
+    if mode == "scale":
+        return float((pred * gt).sum()) / max(float((pred * pred).sum()), 1e-12), np.eye(3), np.zeros(3)
+    return umeyama(pred, gt, with_scale=mode == "7dof")
+
+
+def align(pred: np.ndarray, gt: np.ndarray, mode: str = "7dof") -> np.ndarray:
+    """Prediction aligned to ground truth (both re-expressed relative to their first frame).
+
+    The positions are mapped by ``fit_alignment``'s (s, R, t), the rotations by R.
+    """
     pred, gt = relative_to_first(pred), relative_to_first(gt)
     if len(pred) != len(gt):
         raise ValueError(f"{len(pred)} predicted poses for {len(gt)} ground-truth poses")
+    s, R, t = fit_alignment(pred[:, :3, 3], gt[:, :3, 3], mode)
     out = pred.copy()
-    p, g = pred[:, :3, 3], gt[:, :3, 3]
-    if mode == "scale":
-        out[:, :3, 3] = p * (float((p * g).sum()) / max(float((p * p).sum()), 1e-12))
-    elif mode in ("6dof", "7dof"):
-        s, R, t = umeyama(p, g, with_scale=mode == "7dof")
-        out[:, :3, :3] = R @ pred[:, :3, :3]
-        out[:, :3, 3] = s * p @ R.T + t
+    out[:, :3, :3] = R @ pred[:, :3, :3]
+    out[:, :3, 3] = s * pred[:, :3, 3] @ R.T + t
     return out
 
 

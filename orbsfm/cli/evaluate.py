@@ -1,0 +1,57 @@
+"""``orbsfm evaluate``: KITTI odometry metrics of one predicted trajectory."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+from pathlib import Path
+
+from orbsfm.errors import InputError
+from orbsfm.evaluate.metrics import evaluate
+from orbsfm.io.poses import read_pose_file
+
+
+def run(args: argparse.Namespace) -> int:
+    gt = read_pose_file(args.gt)
+    pred = read_pose_file(args.pred)
+    if pred.frames[-1] >= len(gt):
+        raise InputError(pred.path, f"{'frame ' + str(pred.frames[-1]) if pred.columns == 13 else str(len(pred)) + ' poses'}"
+                                    f" beyond the ground truth {gt.path} ({len(gt)} poses)")
+    if pred.columns == 12 and len(pred) < len(gt) and not args.allow_missing:
+        raise InputError(pred.path, f"{len(pred)} poses, but the ground truth {gt.path} has {len(gt)} "
+                                    "(for a prediction of some frames only, write 13 columns, frame index first)")
+    res = evaluate(gt.poses, pred.poses, pred.frames, args.align, args.precision)
+    record = {"gt": str(gt.path), "pred": str(pred.path), **res.to_dict()}
+    record = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in record.items()}
+    if args.segments:
+        _atomic_write(Path(args.segments), res.per_segment.to_text())
+    if args.out:
+        _atomic_write(Path(args.out), json.dumps(record, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(record))
+    else:
+        print(_table(record))
+    return 0
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _table(r: dict) -> str:
+    def fmt(v, unit=""):
+        return "n/a" if v is None else f"{v:.4f}{unit}"
+
+    lines = [f"{r['pred']} vs {r['gt']}  (align {r['align']}, {r['precision']} precision, {r['frames']} frames)",
+             f"  ATE          {fmt(r['ate_m'], ' m')}",
+             f"  Trans. err.  {fmt(r['t_err_pct'], ' %')}",
+             f"  Rot. err.    {fmt(r['r_err_deg_per_100m'], ' deg/100m')}",
+             f"  RPE trans.   {fmt(r['rpe_trans_m'], ' m')}",
+             f"  RPE rot.     {fmt(r['rpe_rot_deg'], ' deg')}",
+             f"  segments     {r['segments']}" + (f"  ({r['segment_note']})" if r["segment_note"] else "")]
+    return "\n".join(lines)

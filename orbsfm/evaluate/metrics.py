@@ -1,0 +1,258 @@
+"""KITTI odometry metrics: ATE, the devkit's segment errors, RPE.
+
+Written here because no maintained Python package implements the KITTI
+devkit's segment rule (and its 32-bit arithmetic) exactly; evo's RPE over
+metric deltas is a different quantity. Vectorised: segment end frames by
+``searchsorted`` over cumulative path length, all segment errors at once.
+
+Protocol (Huangying-Zhan/kitti-odom-eval, which the paper's numbers come from):
+both trajectories re-expressed relative to their first evaluated frame, the
+prediction aligned (none / scale / 6dof / 7dof Umeyama on positions), then
+
+- ATE: RMSE of position differences;
+- segment errors: for first frames 0, 10, 20, ... of the ground truth and
+  lengths 100..800 m, the end frame is the first whose ground-truth path length
+  exceeds the start's by more than the length; error = inv(dPred) dGT,
+  rotation angle and translation norm divided by the length; Trans. err. (%)
+  and Rot. err. (deg/100m) are means over all segments;
+- RPE: mean translation (m) and rotation (deg) of inv(dGT) dPred over
+  consecutive frames.
+
+``precision="devkit"`` reproduces the official C++ ``evaluate_odometry``: path
+lengths accumulated in 32-bit floats, errors computed in 32-bit floats, no
+re-expression (the devkit does none), means accumulated in float32.
+"""
+
+from __future__ import annotations
+
+import math
+from array import array
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from orbsfm.core.trajectory import ALIGNMENTS, fit_alignment
+
+LENGTHS_M = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
+STEP_FRAMES = 10
+PRECISIONS = ("double", "devkit")
+
+
+@dataclass(frozen=True)
+class Segments:
+    """Per-segment errors, the rows of the devkit's ``errors/NN.txt``.
+
+    Attributes (all (M,)):
+        first_frame: frame index of the segment start.
+        r_err: rotation error / length, rad/m.
+        t_err: translation error / length (a fraction; x100 for %).
+        length: segment length, m.
+        speed: length / (0.1 s * frames in the segment), m/s.
+    """
+
+    first_frame: np.ndarray
+    r_err: np.ndarray
+    t_err: np.ndarray
+    length: np.ndarray
+    speed: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.first_frame)
+
+    def to_text(self) -> str:
+        """The devkit's ``errors/NN.txt`` format: ``%d %f %f %f %f`` a row."""
+        return "".join(f"{int(f)} {r:f} {t:f} {n:f} {s:f}\n" for f, r, t, n, s in
+                       zip(self.first_frame, self.r_err, self.t_err, self.length, self.speed))
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Metrics of one predicted trajectory against ground truth.
+
+    Segment metrics are None (with ``segment_note`` saying why) when no
+    100 m segment fits in the trajectory.
+    """
+
+    ate_m: float
+    t_err_pct: float | None
+    r_err_deg_per_100m: float | None
+    rpe_trans_m: float
+    rpe_rot_deg: float
+    segments: int
+    frames: int
+    align: str
+    precision: str
+    scale: float
+    segment_note: str | None = None
+    per_segment: Segments | None = field(default=None, repr=False, compare=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d.pop("per_segment")
+        return d
+
+
+def trajectory_distances(positions: np.ndarray, precision: str = "double") -> np.ndarray:
+    """(N,) cumulative path length of (N, 3) positions.
+
+    In devkit mode each step is computed in double and the running sum stored
+    in a 32-bit float, as ``trajectoryDistances`` does (``vector<float>``).
+    """
+    steps = np.sqrt((np.diff(positions, axis=0) ** 2).sum(axis=1))
+    if precision == "double":
+        return np.concatenate([[0.0], np.cumsum(steps)])
+    # storing into array('f') rounds to float32, exactly the C++ push_back(float)
+    dist = array("f", bytes(4 * len(positions)))
+    acc = 0.0
+    for i, s in enumerate(steps.tolist(), start=1):
+        dist[i] = acc + s
+        acc = dist[i]
+    return np.frombuffer(dist, dtype=np.float32).astype(np.float64)
+
+
+def segment_errors(gt: np.ndarray, pred: np.ndarray, present: np.ndarray | None = None,
+                   precision: str = "double", lengths: tuple[float, ...] = LENGTHS_M,
+                   step: int = STEP_FRAMES) -> Segments:
+    """The KITTI devkit's segment errors.
+
+    Args:
+        gt: (N, 4, 4) ground-truth poses of frames 0..N-1.
+        pred: (N, 4, 4) predicted poses (rows of missing frames are ignored).
+        present: (N,) bool, frames the prediction has; a segment counts only
+            when its first and last frames are present. Default: all.
+        precision: "double" (kitti-odom-eval) or "devkit" (the C++ devkit's floats).
+    """
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
+    if gt.shape != pred.shape or gt.ndim != 3 or gt.shape[1:] != (4, 4):
+        raise ValueError(f"gt and pred must both be (N, 4, 4), got {gt.shape} and {pred.shape}")
+    n = len(gt)
+    dist = trajectory_distances(gt[:, :3, 3], precision)
+    first = np.arange(0, n, step)
+    lens = np.asarray(lengths, dtype=np.float64)
+    # dist[first_frame] + len: float operands in the C++, but the reference devkit
+    # output matches one more row (14,566 of 14,567) when the sum keeps excess
+    # precision, as an x87 build does; so it is not rounded to float here.
+    thr = dist[first, None] + lens[None, :]
+    last = np.searchsorted(dist, thr, side="right")  # first index with dist > thr
+    f = np.broadcast_to(first[:, None], last.shape).ravel()
+    L = np.broadcast_to(lens[None, :], last.shape).ravel()
+    last = last.ravel()
+    keep = last < n
+    if present is not None:
+        keep &= present[f] & present[np.minimum(last, n - 1)]
+    f, L, last = f[keep], L[keep], last[keep]
+    err = between(between(pred[f], pred[last]), between(gt[f], gt[last]))
+    frames = (last - f + 1).astype(np.float64)
+    if precision == "double":
+        d = 0.5 * (err[:, 0, 0] + err[:, 1, 1] + err[:, 2, 2] - 1.0)
+        r = np.arccos(np.clip(d, -1.0, 1.0)) / L
+        t = np.sqrt((err[:, :3, 3] ** 2).sum(axis=1)) / L
+        speed = L / (0.1 * frames)
+    else:
+        f32 = np.float32
+        a, b, c = (err[:, i, i].astype(f32) for i in range(3))
+        d = (0.5 * ((a + b + c).astype(np.float64) - 1.0)).astype(f32)
+        r = np.arccos(np.clip(d, f32(-1.0), f32(1.0))) / L.astype(f32)
+        dx, dy, dz = (err[:, i, 3].astype(f32) for i in range(3))
+        t = np.sqrt(dx * dx + dy * dy + dz * dz) / L.astype(f32)
+        speed = (L / (0.1 * frames)).astype(f32)
+    return Segments(f.astype(np.int64), np.asarray(r, np.float64), np.asarray(t, np.float64), L,
+                    np.asarray(speed, np.float64))
+
+
+def mean_segment_errors(segments: list[Segments] | Segments, precision: str = "double") -> tuple[float, float]:
+    """(mean t_err, mean r_err) over all segments, as the devkit's ``stats.txt``."""
+    if isinstance(segments, Segments):
+        segments = [segments]
+    t = np.concatenate([s.t_err for s in segments])
+    r = np.concatenate([s.r_err for s in segments])
+    if len(t) == 0:
+        return math.nan, math.nan
+    if precision == "devkit":  # float accumulators, summed in order
+        n = np.float32(len(t))
+        return (float(np.cumsum(t.astype(np.float32), dtype=np.float32)[-1] / n),
+                float(np.cumsum(r.astype(np.float32), dtype=np.float32)[-1] / n))
+    return float(t.mean()), float(r.mean())
+
+
+def between(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """inv(A) @ B for (..., 4, 4) poses.
+
+    A general inverse, not the rigid shortcut [R^T, -R^T t]: pose files carry
+    9 significant digits, so R^T differs from inv(R) by ~1e-9, which is not
+    negligible against 1 - cos(angle) of a small rotation error (the
+    rigid shortcut moves sequence 03's Rot. err. by 1 %).
+    """
+    return np.linalg.inv(A) @ B
+
+
+def _rotation_angle(R: np.ndarray) -> np.ndarray:
+    d = 0.5 * (R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2] - 1.0)
+    return np.arccos(np.clip(d, -1.0, 1.0))
+
+
+def evaluate(gt: np.ndarray, pred: np.ndarray, frames: np.ndarray | None = None, align_mode: str = "7dof",
+             precision: str = "double") -> Evaluation:
+    """All metrics of one sequence.
+
+    Args:
+        gt: (N, 4, 4) ground truth, frames 0..N-1.
+        pred: (M, 4, 4) prediction of frames ``frames`` (default 0..M-1, M = N).
+        frames: (M,) increasing frame indices into ``gt``; missing frames are
+            simply not evaluated (as kitti-odom-eval does).
+        align_mode: none | scale | 6dof | 7dof.
+        precision: double | devkit.
+    """
+    if align_mode not in ALIGNMENTS:
+        raise ValueError(f"alignment must be one of {ALIGNMENTS}, got {align_mode!r}")
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
+    gt = np.asarray(gt, np.float64)
+    pred = np.asarray(pred, np.float64)
+    frames = np.arange(len(pred)) if frames is None else np.asarray(frames, np.int64)
+    if len(frames) != len(pred):
+        raise ValueError(f"{len(frames)} frame indices for {len(pred)} poses")
+    if len(pred) < 2:
+        raise ValueError("at least 2 predicted poses are needed")
+    if frames[-1] >= len(gt) or frames[0] < 0:
+        raise ValueError(f"predicted frames {frames[0]}..{frames[-1]} outside ground truth 0..{len(gt) - 1}")
+    g = gt[frames]
+    if precision == "devkit" and align_mode == "none":
+        base, aligned, scale = np.eye(4), pred, 1.0  # the devkit re-expresses nothing
+    else:
+        base = between(g[0], np.eye(4))
+        p_rel = between(pred[0], pred)
+        scale, R, t = fit_alignment(p_rel[:, :3, 3], (base @ g)[:, :3, 3], align_mode)
+        aligned = p_rel.copy()
+        aligned[:, :3, :3] = R @ p_rel[:, :3, :3]
+        aligned[:, :3, 3] = scale * p_rel[:, :3, 3] @ R.T + t
+    g_rel = base @ g
+    ate = float(np.sqrt(((aligned[:, :3, 3] - g_rel[:, :3, 3]) ** 2).sum(axis=1).mean()))
+
+    consecutive = np.flatnonzero(np.diff(frames) == 1)
+    rel_gt = between(g_rel[consecutive], g_rel[consecutive + 1])
+    rel_pred = between(aligned[consecutive], aligned[consecutive + 1])
+    rel_err = between(rel_gt, rel_pred)
+    rpe_t = float(np.sqrt((rel_err[:, :3, 3] ** 2).sum(axis=1)).mean()) if len(consecutive) else math.nan
+    rpe_r = float(np.degrees(_rotation_angle(rel_err)).mean()) if len(consecutive) else math.nan
+
+    # segments run over the ground truth's own frame numbering (its full path length)
+    full_gt = base @ gt
+    full_pred = np.tile(np.eye(4), (len(gt), 1, 1))
+    full_pred[frames] = aligned
+    present = np.zeros(len(gt), bool)
+    present[frames] = True
+    seg = segment_errors(full_gt, full_pred, present, precision)
+    if len(seg):
+        t_mean, r_mean = mean_segment_errors(seg, precision)
+        t_pct, r_deg, note = t_mean * 100.0, math.degrees(r_mean) * 100.0, None
+    else:
+        span = trajectory_distances(g[:, :3, 3])[-1]
+        t_pct = r_deg = None
+        note = (f"no segment of {LENGTHS_M[0]:.0f} m or more: the evaluated ground-truth path is "
+                f"{span:.1f} m long")
+    return Evaluation(ate_m=ate, t_err_pct=t_pct, r_err_deg_per_100m=r_deg, rpe_trans_m=rpe_t,
+                      rpe_rot_deg=rpe_r, segments=len(seg), frames=len(frames), align=align_mode,
+                      precision=precision, scale=scale, segment_note=note, per_segment=seg)
