@@ -14,6 +14,8 @@ include: "workflow/rules/synth.smk"
 include: "workflow/rules/prepare.smk"
 include: "workflow/rules/orb.smk"
 include: "workflow/rules/train.smk"
+include: "workflow/rules/infer.smk"
+include: "workflow/rules/evaluate.smk"
 
 
 rule all:
@@ -21,4 +23,5 @@ rule all:
         prepared_stores(),
         "prepared/kitti_raw/manifest.json",
         orb_stores(),
+        metric_files(),
     default_target: True

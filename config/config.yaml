@@ -18,7 +18,7 @@ synthetic:
     frames: 60                    # >= 60 frames: each route has a full stop to remove
   kitti_odometry:
     sequences: ["00", "01"]
-    frames: 40
+    frames: 100                   # 100 frames: a turn, speed changes and a full stop
   vkitti2:
     scenes: ["01", "20"]
     conditions: [clone, fog, morning, overcast]
@@ -45,23 +45,28 @@ datasets:
     conditions: [clone, fog, morning]
     camera: 0
 
+# 128x64 keeps `make demo` (training included) within minutes on 2 CPU cores;
+# the paper's 832x256 is in config/kitti.yaml.
 prepare:
-  width: 416
-  height: 128
+  width: 128
+  height: 64
   interpolation: area
   compression: none               # none | lz4 | zstd (frame chunks; none is fastest)
 
 # Sparse ORB per prepared frame (paper section III-C). Every value goes into
 # orb_id, the folder name under orb/: a new value makes a new cache beside the old.
+# Paper values except where 128x64 frames need smaller ones: nlevels 3 (64 rows
+# leave room for 3 levels at scale factor 2), edge_threshold 8 and patch_size 15
+# (31 px margins leave ~8 keypoints a frame at 128x64; these leave ~150).
 orb:
   nfeatures: 1000
   scale_factor: 2.0
-  nlevels: 8
-  edge_threshold: 31
+  nlevels: 3
+  edge_threshold: 8
   first_level: 0
   wta_k: 2
   score_type: harris
-  patch_size: 31
+  patch_size: 15
   fast_threshold: 20
   gray: rgb                       # rgb (true luma) | bgr (released code: RGB fed as BGR)
 
@@ -71,7 +76,7 @@ orb:
 training:
   defaults:
     depth_encoder: 18
-    iterations: 300
+    iterations: 100
     batch_size: 4
     lr: 1.0e-4
     seed: 0
@@ -87,3 +92,15 @@ training:
   runs:
     baseline: {posenet: baseline}
     attention: {posenet: attention}
+
+# Test time (paper section III-E). Every run predicts every test sequence
+# without adaptation (predictions/{run}/none/) and under each named SOA setting
+# (predictions/{run}/{adapt_id}/, adapt_id = a hash of the setting's options).
+# Options: orbsfm.adapt.soa.SoaOptions; {} = the paper's defaults (snippets of 3,
+# k = 2 Adam steps, selective, lr 1e-4, photometric + 0.5 geometric selection).
+adaptation:
+  soa: {}
+
+evaluation:
+  align: 7dof                     # the paper's protocol (kitti-odom-eval --align 7dof)
+  precision: double               # double (kitti-odom-eval) | devkit (the C++ devkit's float32)

@@ -80,3 +80,13 @@ training:
     baseline: {posenet: baseline}
     concat: {posenet: concat}
     attention: {posenet: attention}
+
+# Test time (paper section III-E): SOA with the paper's defaults; the released
+# code's variant (one step, photometric selection) beside it.
+adaptation:
+  soa: {}
+  released: {iterations: 1, selection_loss: photometric}
+
+evaluation:
+  align: 7dof
+  precision: double

@@ -113,13 +113,15 @@ def test_dag_builds_an_orb_store_for_every_prepared_store(workdir):
 
 
 def test_a_training_side_change_schedules_no_orb_job(workdir):
-    """The split seed feeds the training manifest only: ORB and preparation stay."""
-    assert planned(workdir, {("datasets", "kitti_raw", "split_seed"): 1}) == {"kitti_raw_manifest": 1}
+    """The split seed feeds the training manifest and what follows it: ORB and preparation stay."""
+    jobs = planned(workdir, {("datasets", "kitti_raw", "split_seed"): 1})
+    assert jobs == {"kitti_raw_manifest": 1, "train": 2, "infer": 6, "adapt": 6, "evaluate": 12}
 
 
 def test_an_orb_change_makes_a_new_cache_beside_the_old(workdir):
     jobs = planned(workdir, {("orb", "nfeatures"): 500})
-    assert jobs == {"orb": 7}
+    # the baseline PoseNet reads no ORB: only the attention run trains and predicts again
+    assert jobs == {"orb": 7, "train": 1, "infer": 3, "adapt": 3, "evaluate": 6}
     res = snakemake(workdir, "-n", config="changed.yaml")
     assert "orb/" + ORB_ID not in res.stdout and res.stdout.count("orb/") >= 7
 
@@ -152,7 +154,7 @@ def test_editing_a_prepare_module_reruns_preparation_only(workdir):
     undo()
     assert jobs.get("prepare_kitti_raw") == 4 and jobs.get("prepare_vkitti2") == 2
     assert jobs.get("prepare_kitti_odometry") == 1 and jobs.get("kitti_raw_manifest") == 1
-    assert jobs.get("orb") == 7  # downstream of every prepared store
+    assert jobs.get("orb") == 7 and jobs.get("train") == 2  # downstream of every prepared store
     assert not any(rule.startswith("synth") for rule in jobs)
     assert planned(workdir) == {}  # undone: the checksum matches again
 
@@ -165,11 +167,11 @@ def test_editing_a_shared_module_reruns_every_stage_that_imports_it(workdir):
     assert jobs.get("prepare_kitti_raw") == 4
 
 
-def test_editing_the_orb_stage_reruns_orb_only(workdir):
+def test_editing_the_orb_stage_reruns_orb_and_the_orb_runs(workdir):
     undo = _edit(workdir, "orbsfm/orb/extract.py")
     jobs = planned(workdir)
     undo()
-    assert jobs == {"orb": 7}
+    assert jobs == {"orb": 7, "train": 1, "infer": 3, "adapt": 3, "evaluate": 6}
 
 
 def test_editing_the_renderer_reruns_synth_and_what_follows(workdir):
@@ -202,3 +204,23 @@ def test_training_rule_writes_protected_checkpoints(workdir):
     assert planned(workdir, None, target) == {}
     # a training-only change schedules training and nothing upstream of it
     assert planned(workdir, {("training", "defaults", "lr"): 2e-4}, target) == {"train": 1}
+
+
+def test_every_run_predicts_and_evaluates_every_test_sequence(workdir):
+    from orbsfm.adapt.soa import SoaOptions
+    from orbsfm.io.poses import read_pose_file
+
+    soa = SoaOptions().adapt_id
+    seqs = ["kitti_odometry/00", "vkitti2/Scene01_clone", "vkitti2/Scene01_fog"]
+    for run in ("baseline", "attention"):
+        for adapt in ("none", soa):
+            for seq in seqs:
+                pred = read_pose_file(workdir / "predictions" / run / adapt / f"{seq}.txt")
+                assert pred.poses.shape == (5, 4, 4)
+                m = json.loads((workdir / "metrics" / run / adapt / f"{seq}.json").read_text())
+                assert m["frames"] == 5 and m["align"] == "7dof" and m["ate_m"] >= 0
+                assert m["t_err_pct"] is None and "no segment" in m["segment_note"]  # 5 frames: no 100 m
+        assert (workdir / "predictions" / run / soa / "vkitti2" / "Scene01_fog.pt").is_file()
+    # the odometry ground truth is the download's own poses file
+    log = (workdir / "logs" / "evaluate" / "baseline" / "none" / "kitti_odometry" / "00.log").read_text()
+    assert "kitti_odometry/poses/00.txt" in log

@@ -1,4 +1,4 @@
-"""``orbsfm info`` and ``orbsfm check-config``: look before running."""
+"""``orbsfm info``, ``orbsfm check-config`` and ``orbsfm export-poses``: look before running."""
 
 from __future__ import annotations
 
@@ -14,7 +14,21 @@ def run(args: argparse.Namespace) -> int:
         validate_config(load_yaml(args.config), source=args.config)
         print(f"{args.config}: valid")
         return 0
+    if args.command == "export-poses":
+        return _export_poses(args)
     return _info(args)
+
+
+def _export_poses(args: argparse.Namespace) -> int:
+    from orbsfm.errors import InputError
+    from orbsfm.io.poses import write_pose_file
+    from orbsfm.io.store import open_prepared
+
+    p = open_prepared(args.store)
+    if p.poses is None:
+        raise InputError(Path(args.store), "store has no ground-truth poses")
+    write_pose_file(args.out, p.poses)
+    return 0
 
 
 def _info(args: argparse.Namespace) -> int:

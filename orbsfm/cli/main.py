@@ -125,6 +125,25 @@ def _train(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(module="orbsfm.cli.train")
 
 
+def _infer(sub: argparse._SubParsersAction) -> None:
+    for name, text in (("infer", "trained run -> trajectory of one test sequence (KITTI pose file + HDF5 record)"),
+                       ("adapt", "the same with selective online adaptation (paper Algorithm 1)")):
+        p = sub.add_parser(name, help=text)
+        p.add_argument("--checkpoint", required=True, help="models/{run}/checkpoint_best.pt (only read)")
+        p.add_argument("--store", required=True, help="prepared store of the test sequence")
+        p.add_argument("--orb", help="its ORB store (needed by the concat and attention PoseNets)")
+        p.add_argument("--out", required=True, help="KITTI pose file to write")
+        p.add_argument("--record", help="HDF5 record of per-frame outputs to write")
+        p.add_argument("--device", default=None, help="cuda or cpu (default: cuda when present)")
+        p.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+        if name == "infer":
+            p.add_argument("--batch-size", type=int, default=16)
+        else:
+            p.add_argument("--options", required=True, help="SOA options as JSON (see orbsfm.adapt.soa.SoaOptions)")
+            p.add_argument("--adapted-checkpoint", help="where to write the adapted weights")
+        p.set_defaults(module="orbsfm.cli.infer")
+
+
 def _evaluate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("evaluate", help="ATE, KITTI segment errors and RPE of a KITTI pose file")
     p.add_argument("--gt", required=True, help="ground-truth KITTI pose file (12 columns)")
@@ -146,6 +165,10 @@ def _info(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("info", help="summarise prepared stores")
     p.add_argument("stores", nargs="+")
     p.set_defaults(module="orbsfm.cli.inspect", command="info")
+    e = sub.add_parser("export-poses", help="a prepared store's ground-truth poses as a KITTI pose file")
+    e.add_argument("--store", required=True)
+    e.add_argument("--out", required=True)
+    e.set_defaults(module="orbsfm.cli.inspect", command="export-poses")
     c = sub.add_parser("check-config", help="validate a config file against the workflow schema")
     c.add_argument("config")
     c.set_defaults(module="orbsfm.cli.inspect", command="check-config")
@@ -158,7 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"orbsfm {__version__}")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_synth, _prepare, _manifest, _orb, _train, _evaluate, _info):
+    for add in (_synth, _prepare, _manifest, _orb, _train, _infer, _evaluate, _info):
         add(sub)
     return parser
 

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
 import numpy as np
 import torch
 
@@ -11,10 +15,56 @@ from orbsfm.models.geometry import pose_vec2mat, to_homogeneous
 from orbsfm.orb.dense import densify
 
 
+@dataclass(frozen=True)
+class Prediction:
+    """One sequence's prediction.
+
+    Attributes:
+        vectors: (N-1, 6) PoseNet outputs [tx, ty, tz, rx, ry, rz] for (t, t+1).
+        relative: (N-1, 4, 4) T(t->t+1), maps camera-t points into camera t+1.
+        poses: (N, 4, 4) camera-to-world, first = identity.
+    """
+
+    vectors: np.ndarray
+    relative: np.ndarray
+    poses: np.ndarray
+
+
+def load_networks(checkpoint: str | Path, device: str | torch.device = "cpu"):
+    """(depth_net, pose_net, options) of an orbsfm checkpoint (``weights_only`` load)."""
+    from orbsfm.models.depth import DepthNet
+    from orbsfm.models.pose import make_posenet
+    from orbsfm.train.checkpoint import load_checkpoint
+    from orbsfm.train.options import RunOptions
+
+    state = load_checkpoint(checkpoint)
+    opt = RunOptions.from_mapping(state["options"])
+    depth_net = DepthNet(opt.depth_encoder)
+    pose_net = make_posenet(opt.posenet)
+    depth_net.load_state_dict(state["depth_net"])
+    pose_net.load_state_dict(state["pose_net"])
+    return depth_net.to(device), pose_net.to(device), opt
+
+
+def batch_inputs(items: list[dict[str, Any]], device: torch.device | str, densify_options: dict | None = None,
+                 with_orb: bool = True) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None, torch.Tensor]:
+    """Collate snippets; returns (rgb in [0, 1] (B, L, 3, H, W), normalised rgb, ORB (B, L, 33, H, W) or None, K)."""
+    b = torch.utils.data.default_collate(items)
+    rgb = b["rgb"].to(device)
+    bsz, length, _, h, w = rgb.shape
+    orb = None
+    if with_orb and "orb_xy" in b:
+        flat = lambda k: b[k].flatten(0, 1).to(device)
+        orb = densify(flat("orb_xy"), flat("orb_descriptors"), flat("orb_response"), flat("orb_count"),
+                      h, w, **(densify_options or {})).view(bsz, length, 33, h, w)
+    return rgb, normalize_rgb(rgb), orb, b["K"].to(device)
+
+
 @torch.no_grad()
 def predict_trajectory(pose_net: torch.nn.Module, pairs: SnippetDataset, device: str = "cpu",
-                       batch_size: int = 8, densify_options: dict | None = None) -> np.ndarray:
-    """Camera-to-world poses (N, 4, 4) of one sequence.
+                       batch_size: int = 8, densify_options: dict | None = None, progress: bool = False,
+                       full: bool = False) -> np.ndarray | Prediction:
+    """Camera-to-world poses (N, 4, 4) of one sequence (a ``Prediction`` with ``full``).
 
     Args:
         pairs: a SnippetDataset of ``length=2`` over ONE sequence (ORB stores
@@ -23,18 +73,18 @@ def predict_trajectory(pose_net: torch.nn.Module, pairs: SnippetDataset, device:
     The PoseNet's vector for (target t, reference t+1) maps camera-t points into
     camera t+1, T(t->t+1); the chain is G(t+1) = G(t) inv(T(t->t+1)).
     """
+    from tqdm import tqdm
+
+    if pairs.length != 2:
+        raise ValueError(f"pairs must be a SnippetDataset of length 2, got length {pairs.length}")
     pose_net.eval()
-    rel = []
-    for start in range(0, len(pairs), batch_size):
+    uses_orb = getattr(pose_net, "uses_orb", True)
+    vecs = []
+    for start in tqdm(range(0, len(pairs), batch_size), desc="infer", unit="batch", disable=not progress):
         items = [pairs[i] for i in range(start, min(len(pairs), start + batch_size))]
-        b = torch.utils.data.default_collate(items)
-        rgb = normalize_rgb(b["rgb"].to(device))  # (B, 2, 3, H, W)
-        orb = None
-        if "orb_xy" in b and getattr(pose_net, "uses_orb", True):
-            h, w = rgb.shape[-2:]
-            flat = lambda k: b[k].flatten(0, 1).to(device)
-            orb = densify(flat("orb_xy"), flat("orb_descriptors"), flat("orb_response"), flat("orb_count"),
-                          h, w, **(densify_options or {})).view(len(items), 2, 33, h, w).flatten(1, 2)
-        vec = pose_net(rgb.flatten(1, 2), orb)
-        rel.append(to_homogeneous(pose_vec2mat(vec)).double().cpu().numpy())
-    return chain(np.concatenate(rel))
+        _, net_rgb, orb, _ = batch_inputs(items, device, densify_options, with_orb=uses_orb)
+        vecs.append(pose_net(net_rgb.flatten(1, 2), None if orb is None else orb.flatten(1, 2)).double().cpu())
+    v = torch.cat(vecs)
+    rel = to_homogeneous(pose_vec2mat(v)).numpy()
+    poses = chain(rel)
+    return Prediction(v.numpy(), rel, poses) if full else poses

@@ -1,4 +1,5 @@
 # Shared helpers: config validation, sequence lists, paths (included first).
+import json
 import sys
 from pathlib import Path
 
@@ -87,3 +88,57 @@ def kitti_raw_training_stores(kind):
     """Prepared or ORB stores of every train and val drive (the manifest's inputs)."""
     root = "prepared" if kind == "prepared" else f"orb/{ORB_ID}"
     return expand(f"{root}/kitti_raw/{{drive}}_{{camera}}.zarr", drive=kitti_raw_train_drives(), camera=RAW["cameras"])
+
+
+# ---- test time: which sequences, which SOA settings
+def soa_settings():
+    """{adapt_id: options mapping} of the configured SOA settings."""
+    from orbsfm.adapt.soa import SoaOptions
+
+    return {SoaOptions.from_mapping(v).adapt_id: v for v in config.get("adaptation", {}).values()}
+
+
+ADAPT = soa_settings()
+
+
+def test_sequences():
+    """(dataset, sequence) of every test sequence: odometry sequences and vKITTI2 scene/conditions."""
+    out = []
+    if ODO is not None:
+        out += [("kitti_odometry", s) for s in ODO["sequences"]]
+    if VK2 is not None:
+        out += [("vkitti2", f"Scene{s}_{c}") for s in VK2["scenes"] for c in VK2["conditions"]]
+    return out
+
+
+def run_uses_orb(run):
+    opts = {**config["training"]["defaults"], **config["training"]["runs"][run]}
+    return opts.get("posenet", "attention") != "baseline"
+
+
+def metric_files():
+    """metrics/{run}/{adapt_id}/{dataset}/{sequence}.json for every run, setting and test sequence."""
+    if "training" not in config or RAW is None:
+        return []
+    return [
+        f"metrics/{run}/{adapt}/{dataset}/{seq}.json"
+        for run in config["training"]["runs"]
+        for adapt in ["none", *ADAPT]
+        for dataset, seq in test_sequences()
+    ]
+
+
+def test_orb_input(w):
+    """The test sequence's ORB store, for runs whose PoseNet reads ORB."""
+    return [f"orb/{ORB_ID}/{w.dataset}/{w.sequence}.zarr"] if run_uses_orb(w.run) else []
+
+
+def test_orb_arg(w, input):
+    return f"--orb {input.orb}" if input.orb else ""
+
+
+def ground_truth_file(w):
+    """The odometry download's poses/NN.txt (what the paper's evaluator reads), else a store's poses."""
+    if w.dataset == "kitti_odometry":
+        return f"{ODO['root']}/poses/{w.sequence}.txt"
+    return f"groundtruth/{w.dataset}/{w.sequence}.txt"

@@ -12,12 +12,12 @@ if "training" in config and RAW is not None:
         input:
             manifest="prepared/kitti_raw/manifest.json",
             prepared=kitti_raw_training_stores("prepared"),
-            orb=kitti_raw_training_stores("orb"),
+            orb=lambda w: kitti_raw_training_stores("orb") if run_uses_orb(w.run) else [],
             src=sources("orbsfm.cli.train"),
         params:
             options=lambda w: run_options(w.run),
             prepared_dir=lambda w, input: parent(input.manifest),
-            orb_dir=lambda w, input: parent(input.orb[0]),
+            orb_dir=lambda w, input: parent(input.orb[0]) if input.orb else "none",
             out=lambda w, output: parent(output.best),
         wildcard_constraints:
             run="|".join(config["training"]["runs"]),

@@ -36,6 +36,27 @@ $defs:
       num_workers: {type: integer, minimum: 0}
       amp: {type: boolean}
       pretrained: {type: [string, "null"], description: local torchvision ImageNet weights file}
+  soa:
+    type: object
+    additionalProperties: false
+    description: selective online adaptation knobs (orbsfm.adapt.soa.SoaOptions; defaults = the paper)
+    properties:
+      snippet_length: {type: integer, minimum: 2}
+      iterations: {type: integer, minimum: 0, description: "Adam steps per snippet, k (k + 1 passes)"}
+      selective: {type: boolean}
+      lr: {type: number, exclusiveMinimum: 0}
+      selection_loss: {enum: [photometric+geometry, photometric]}
+      selection_geometry_weight: {type: number, minimum: 0}
+      weights:
+        type: object
+        additionalProperties: false
+        properties:
+          photometric: {type: number, minimum: 0}
+          smoothness: {type: number, minimum: 0}
+          geometry: {type: number, minimum: 0}
+      adapt: {enum: [all, decoders]}
+      reset_optimizer: {type: boolean}
+      batchnorm: {enum: [train, eval]}
   size:
     type: array
     items: {type: integer, minimum: 16, maximum: 4096}
@@ -177,3 +198,18 @@ properties:
         minProperties: 1
         propertyNames: {pattern: "^[A-Za-z0-9_-]+$"}
         additionalProperties: {$ref: "#/$defs/run"}
+
+  adaptation:
+    description: named SOA settings; each one's adapt_id (a hash of its options) names predictions/{run}/{adapt_id}/
+    type: object
+    minProperties: 1
+    propertyNames: {pattern: "^[A-Za-z0-9_-]+$"}
+    additionalProperties: {$ref: "#/$defs/soa"}
+
+  evaluation:
+    type: object
+    additionalProperties: false
+    required: [align, precision]
+    properties:
+      align: {enum: [none, scale, 6dof, 7dof], description: "alignment before the metrics (paper: 7dof)"}
+      precision: {enum: [double, devkit], description: "double: kitti-odom-eval; devkit: the C++ devkit's floats"}

@@ -1,0 +1,1 @@
+"""Selective online adaptation at test time."""

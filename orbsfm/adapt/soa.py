@@ -1,0 +1,241 @@
+"""Selective online adaptation (paper Algorithm 1) over one test sequence.
+
+For the pair (t, t+1) the snippet is frames t .. t+L-1 with frame t as the
+target (as released). Per snippet, ``iterations`` = k Adam steps on the
+training loss update both networks (or only their decoders), with k + 1
+forward passes around them (Algorithm 1's ``for n = 0 to k``; the update after
+the last pass is dropped, since the selection overrides it). With ``selective`` the weights of the pass with the lowest selection
+loss are kept (so a step that made things worse is undone) and that pass's
+pose is the output; without it the last pass's weights and pose are kept. The
+kept weights carry on to the next snippet. The last L-2 pairs, which have no
+full snippet, are predicted without adaptation (as released). The released
+code's "k = 2" (look, step, look again) is ``iterations: 1`` here.
+
+Differences between the paper and the released code are named options
+(DESIGN.md section 7): ``selection_loss`` (paper: photometric + 0.5 geometric;
+released: photometric), ``reset_optimizer`` (released: a new Adam per
+snippet), ``batchnorm`` (released: train mode), ``adapt`` (both networks).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+from dataclasses import asdict, dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+import torch
+
+from orbsfm.errors import check_known_fields
+from orbsfm.train.options import LossWeights
+
+SELECTION_LOSSES = ("photometric+geometry", "photometric")
+ADAPT = ("all", "decoders")
+BATCHNORM = ("train", "eval")
+
+
+@dataclass(frozen=True)
+class SoaOptions:
+    """Knobs of selective online adaptation; defaults follow the paper.
+
+    Attributes:
+        snippet_length: frames per snippet, target first (paper Table II: 3 or 5).
+        iterations: Adam steps per snippet, k (k + 1 passes; 0 = no update,
+            just the trained weights looking; released code: 1).
+        selective: keep the weights with the lowest selection loss (else the last).
+        lr: Adam learning rate.
+        selection_loss: "photometric+geometry" (paper, geometry weighted by
+            ``selection_geometry_weight``) or "photometric" (released code).
+        selection_geometry_weight: alpha of Algorithm 1.
+        weights: loss weights of the update step (the training loss).
+        adapt: "all" parameters of both networks, or "decoders" only.
+        reset_optimizer: a fresh Adam for every snippet (released) or one for the sequence.
+        batchnorm: "train" (released: statistics of the snippet) or "eval" (frozen).
+    """
+
+    snippet_length: int = 3
+    iterations: int = 2
+    selective: bool = True
+    lr: float = 1e-4
+    selection_loss: str = "photometric+geometry"
+    selection_geometry_weight: float = 0.5
+    weights: LossWeights = field(default_factory=LossWeights)
+    adapt: str = "all"
+    reset_optimizer: bool = True
+    batchnorm: str = "train"
+
+    def __post_init__(self) -> None:
+        if self.snippet_length < 2:
+            raise ValueError(f"snippet_length must be >= 2, got {self.snippet_length}")
+        if self.iterations < 0:
+            raise ValueError(f"iterations must be >= 0, got {self.iterations}")
+        for name, allowed in (("selection_loss", SELECTION_LOSSES), ("adapt", ADAPT), ("batchnorm", BATCHNORM)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> "SoaOptions":
+        values = dict(values)
+        check_known_fields(cls, values, "adaptation option")
+        if isinstance(values.get("weights"), Mapping):
+            values["weights"] = LossWeights(**values["weights"])
+        return cls(**values)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @property
+    def adapt_id(self) -> str:
+        """Short hash of every option: the folder name under predictions/{run}/."""
+        blob = json.dumps(self.to_dict(), sort_keys=True).encode()
+        return "soa-" + hashlib.sha1(blob).hexdigest()[:10]
+
+
+@dataclass
+class SoaRecord:
+    """What adaptation did, per pair (t, t+1); NaN / -1 where a pair was not adapted.
+
+    Attributes:
+        losses: (N-1, k + 1) selection loss of every pass.
+        update_losses: (N-1, k + 1) training loss of every pass.
+        selected: (N-1,) index of the pass whose weights and pose were kept.
+        vectors: (N-1, 6) output pose vectors.
+        adapted: (N-1,) bool.
+    """
+
+    losses: np.ndarray
+    update_losses: np.ndarray
+    selected: np.ndarray
+    vectors: np.ndarray
+    adapted: np.ndarray
+
+
+def snippet_losses(depth_net: torch.nn.Module, pose_net: torch.nn.Module, rgb: torch.Tensor,
+                   net_rgb: torch.Tensor, orb: torch.Tensor | None, K: torch.Tensor,
+                   weights: LossWeights) -> dict[str, torch.Tensor]:
+    """Losses of one snippet with frame 0 as target and every other frame as a reference.
+
+    Args:
+        rgb, net_rgb: (1, L, 3, H, W) in [0, 1] and normalised.
+        orb: (1, L, 33, H, W) or None.
+        K: (1, 3, 3).
+
+    Returns:
+        photometric, geometry and smoothness (summed over references, both
+        directions and frames, as the training loss is), total, and ``pose``
+        (1, 6) = frame 0 -> 1.
+    """
+    from orbsfm.models.losses import edge_aware_smoothness, pair_loss
+
+    length = rgb.shape[1]
+    depth = 1.0 / depth_net(net_rgb[0])[:, None]  # (L, 1, 1, H, W)
+    photo = geo = rgb.new_zeros(())
+    first_pose = None
+    for j in range(1, length):
+        pair = lambda a, c, x: torch.cat([x[:, a], x[:, c]], 1)
+        o = (lambda a, c: None) if orb is None else (lambda a, c: pair(a, c, orb))
+        fwd = pose_net(pair(0, j, net_rgb), o(0, j))
+        inv = pose_net(pair(j, 0, net_rgb), o(j, 0))
+        if j == 1:
+            first_pose = fwd
+        p1, g1 = pair_loss(rgb[:, 0], rgb[:, j], depth[0], depth[j], fwd, K)
+        p2, g2 = pair_loss(rgb[:, j], rgb[:, 0], depth[j], depth[0], inv, K)
+        photo, geo = photo + p1 + p2, geo + g1 + g2
+    smooth = sum(edge_aware_smoothness(1.0 / depth[f], rgb[:, f]) for f in range(length))
+    total = weights.photometric * photo + weights.smoothness * smooth + weights.geometry * geo
+    return {"photometric": photo, "geometry": geo, "smoothness": smooth, "total": total, "pose": first_pose}
+
+
+def _set_bn_mode(module: torch.nn.Module, mode: str) -> None:
+    module.train()
+    if mode == "eval":
+        for m in module.modules():
+            if isinstance(m, torch.nn.modules.batchnorm._BatchNorm):
+                m.eval()
+
+
+def adaptable_parameters(depth_net: torch.nn.Module, pose_net: torch.nn.Module, adapt: str) -> list[torch.nn.Parameter]:
+    """Every parameter, or only those outside the encoders (``adapt="decoders"``)."""
+    named = [*depth_net.named_parameters(), *pose_net.named_parameters()]
+    if adapt == "all":
+        return [p for _, p in named]
+    return [p for n, p in named if not n.split(".")[0].endswith("encoder")]
+
+
+def adapt_sequence(depth_net: torch.nn.Module, pose_net: torch.nn.Module, snippets, options: SoaOptions,
+                   device: str | torch.device = "cpu", densify_options: dict | None = None,
+                   progress: bool = False) -> tuple[np.ndarray, SoaRecord]:
+    """Run SOA along one sequence; the networks are adapted in place (pass copies).
+
+    Args:
+        snippets: a SnippetDataset of ``length = options.snippet_length`` over ONE
+            sequence; snippet i covers frames i .. i+L-1.
+
+    Returns:
+        (vectors (N-1, 6) of the pairs (t, t+1), record).
+    """
+    from tqdm import tqdm
+
+    from orbsfm.infer.trajectory import batch_inputs
+
+    if snippets.length != options.snippet_length:
+        raise ValueError(f"snippets have {snippets.length} frames, options say {options.snippet_length}")
+    L, k = options.snippet_length, options.iterations + 1  # k = passes here
+    n_pairs = len(snippets) + L - 2
+    rec = SoaRecord(np.full((n_pairs, k), np.nan), np.full((n_pairs, k), np.nan), np.full(n_pairs, -1),
+                    np.zeros((n_pairs, 6)), np.zeros(n_pairs, bool))
+    params = adaptable_parameters(depth_net, pose_net, options.adapt)
+    for p in [*depth_net.parameters(), *pose_net.parameters()]:
+        p.requires_grad_(False)
+    for p in params:
+        p.requires_grad_(True)
+    make_opt = lambda: torch.optim.Adam(params, lr=options.lr)
+    opt = make_opt()
+    uses_orb = getattr(pose_net, "uses_orb", True)
+    _set_bn_mode(depth_net, options.batchnorm)
+    _set_bn_mode(pose_net, options.batchnorm)
+
+    def select(out: dict[str, torch.Tensor]) -> float:
+        if options.selection_loss == "photometric":
+            return float(out["photometric"].detach())
+        return float((out["photometric"] + options.selection_geometry_weight * out["geometry"]).detach())
+
+    for t in tqdm(range(len(snippets)), desc="adapt", unit="snippet", disable=not progress):
+        rgb, net_rgb, orb, K = batch_inputs([snippets[t]], device, densify_options, with_orb=uses_orb)
+        if options.reset_optimizer:
+            opt = make_opt()
+        best, best_state, best_pose = np.inf, None, None
+        for it in range(k):
+            with torch.set_grad_enabled(it < k - 1):  # the last pass only looks
+                out = snippet_losses(depth_net, pose_net, rgb, net_rgb, orb, K, options.weights)
+            sel = select(out)
+            if not np.isfinite(sel):
+                raise FloatingPointError(f"non-finite SOA loss at pair {t}, pass {it}")
+            rec.losses[t, it], rec.update_losses[t, it] = sel, float(out["total"].detach())
+            keep = sel < best if options.selective else True
+            if keep or it == 0:
+                best, best_pose = sel, out["pose"].detach()
+                rec.selected[t] = it
+                if options.selective and k > 1:
+                    best_state = (copy.deepcopy(depth_net.state_dict()), copy.deepcopy(pose_net.state_dict()))
+            if it < k - 1:
+                opt.zero_grad(set_to_none=True)
+                out["total"].backward()
+                opt.step()
+        if best_state is not None and rec.selected[t] != k - 1:
+            depth_net.load_state_dict(best_state[0])
+            pose_net.load_state_dict(best_state[1])
+        rec.vectors[t] = best_pose.double().cpu().numpy()[0]
+        rec.adapted[t] = True
+    # the last L-2 pairs: no full snippet left; pose from the last snippet's frames, no update
+    if L > 2 and len(snippets):
+        rgb, net_rgb, orb, _ = batch_inputs([snippets[len(snippets) - 1]], device, densify_options,
+                                            with_orb=uses_orb)
+        with torch.no_grad():
+            for j in range(1, L - 1):
+                o = None if orb is None else torch.cat([orb[:, j], orb[:, j + 1]], 1)
+                v = pose_net(torch.cat([net_rgb[:, j], net_rgb[:, j + 1]], 1), o)
+                rec.vectors[len(snippets) - 1 + j] = v.double().cpu().numpy()[0]
+    return rec.vectors, rec

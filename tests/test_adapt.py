@@ -1,0 +1,155 @@
+"""Inference and selective online adaptation on a small synthetic fog sequence."""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+from orbsfm.adapt.soa import SoaOptions, adapt_sequence
+from orbsfm.cli.main import main
+from orbsfm.data.snippets import SnippetDataset
+from orbsfm.infer.trajectory import load_networks
+from orbsfm.io.poses import read_pose_file
+from orbsfm.io import vkitti2
+from orbsfm.orb.extract import extract_sequence
+from orbsfm.orb.params import OrbParams
+from orbsfm.prepare.stage import prepare_sequence
+from orbsfm.train.checkpoint import load_checkpoint
+from orbsfm.train.options import RunOptions
+from orbsfm.train.trainer import Trainer
+
+SIZE = (128, 64)
+FRAMES = 8
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory):
+    """An 8-frame vKITTI2 scene under clone and fog (rendered at 416x128), its stores,
+    and a checkpoint trained 10 iterations on the clone condition."""
+    from orbsfm.synth import layouts
+
+    root = tmp_path_factory.mktemp("soa")
+    layouts.write_vkitti2_scene(root / "vkitti2" / "Scene01", layouts.make_drive(21, FRAMES, stops=False),
+                                ["clone", "fog"], size=(416, 128))
+    out = {}
+    for cond in ("clone", "fog"):
+        p, o = root / f"{cond}.zarr", root / f"{cond}_orb.zarr"
+        prepare_sequence(vkitti2.read_scene(root / "vkitti2", "01", cond), p, SIZE, progress=False)
+        extract_sequence(p, o, OrbParams(nlevels=3), progress=False)
+        out[cond] = (p, o)
+    opt = RunOptions.from_mapping(dict(posenet="attention", depth_encoder=18, iterations=10, batch_size=2,
+                                       num_workers=0, checkpoint_every=10, seed=0))
+    tr = Trainer(opt, SnippetDataset([out["clone"][0]], [out["clone"][1]]), None, root / "model", device="cpu")
+    tr.train(progress=False)
+    tr.save_checkpoint("best")
+    out["checkpoint"] = root / "model" / "checkpoint_best.pt"
+    out["root"] = root
+    return out
+
+
+def _run(scene, options: SoaOptions, cond: str = "fog"):
+    depth_net, pose_net, _ = load_networks(scene["checkpoint"])
+    p, o = scene[cond]
+    return adapt_sequence(depth_net, pose_net, SnippetDataset([p], [o], length=options.snippet_length), options)
+
+
+@pytest.fixture(scope="module")
+def fog_runs(scene):
+    """SOA records on fog: k = 0 (the trained weights only look) and the paper's k = 2."""
+    return {k: _run(scene, SoaOptions(iterations=k))[1] for k in (0, 2)}
+
+
+def test_selected_loss_is_never_above_the_first_pass(fog_runs):
+    rec = fog_runs[2]
+    adapted = rec.adapted
+    assert adapted.sum() == FRAMES - 2 and not adapted[-1]  # the last L-2 = 1 pair has no snippet
+    sel = rec.losses[adapted, rec.selected[adapted]]
+    assert (sel <= rec.losses[adapted, 0]).all()
+    assert (sel == rec.losses[adapted].min(1)).all()
+    # some steps help and are kept (the pass is not always the first)
+    assert (rec.selected[adapted] > 0).any()
+
+
+def test_without_selection_the_last_pass_is_kept(scene):
+    _, rec = _run(scene, SoaOptions(iterations=1, selective=False))
+    assert (rec.selected[rec.adapted] == 1).all()
+
+
+def test_soa_lowers_the_self_supervised_loss_on_fog(fog_runs):
+    """Mean selection loss over the fog sequence's snippets: trained weights
+    only looking (k = 0) against SOA at the paper's k = 2."""
+    frozen, rec = fog_runs[0], fog_runs[2]
+    assert frozen.losses.shape[1] == 1 and rec.losses.shape[1] == 3
+    base = frozen.losses[frozen.adapted, 0].mean()
+    soa = rec.losses[rec.adapted, rec.selected[rec.adapted]].mean()
+    assert soa < 0.97 * base, (soa, base)
+
+
+def test_decoders_only_leaves_the_encoders_untouched(scene):
+    depth_net, pose_net, _ = load_networks(scene["checkpoint"])
+    before = {k: v.clone() for k, v in pose_net.state_dict().items()}
+    p, o = scene["fog"]
+    adapt_sequence(depth_net, pose_net, SnippetDataset([p], [o], length=3),
+                   SoaOptions(iterations=1, adapt="decoders", batchnorm="eval", selective=False))
+    after = pose_net.state_dict()
+    assert all(torch.equal(before[k], after[k]) for k in before if "encoder" in k)
+    assert any(not torch.equal(before[k], after[k]) for k in before if k.startswith("decoder"))
+
+
+def test_adapt_id_names_every_option():
+    assert SoaOptions().adapt_id == SoaOptions().adapt_id
+    assert SoaOptions(iterations=3).adapt_id != SoaOptions().adapt_id
+    assert SoaOptions.from_mapping({"selective": False}).adapt_id == SoaOptions(selective=False).adapt_id
+    with pytest.raises(ValueError, match="unknown adaptation option"):
+        SoaOptions.from_mapping({"iteration": 3})
+    with pytest.raises(ValueError, match="selection_loss"):
+        SoaOptions(selection_loss="ssim")
+
+
+def test_infer_and_adapt_commands_write_poses_and_records(scene, tmp_path):
+    p, o = scene["fog"]
+    ck = scene["checkpoint"]
+    before = load_checkpoint(ck)["pose_net"]
+    assert main(["-q", "infer", "--checkpoint", str(ck), "--store", str(p), "--orb", str(o),
+                 "--out", str(tmp_path / "plain.txt"), "--record", str(tmp_path / "plain.h5")]) == 0
+    opts = json.dumps({"iterations": 1})
+    assert main(["-q", "adapt", "--checkpoint", str(ck), "--store", str(p), "--orb", str(o), "--options", opts,
+                 "--out", str(tmp_path / "soa.txt"), "--record", str(tmp_path / "soa.h5"),
+                 "--adapted-checkpoint", str(tmp_path / "adapted.pt")]) == 0
+    for name in ("plain", "soa"):
+        poses = read_pose_file(tmp_path / f"{name}.txt").poses
+        assert poses.shape == (FRAMES, 4, 4) and np.allclose(poses[0], np.eye(4))
+        with h5py.File(tmp_path / f"{name}.h5") as f:
+            assert f["vectors"].shape == (FRAMES - 1, 6) and f["poses"].shape == (FRAMES, 4, 4)
+            assert np.allclose(f["poses"][:], poses, atol=1e-8)
+    with h5py.File(tmp_path / "soa.h5") as f:
+        assert f["soa/losses"].shape == (FRAMES - 1, 2)
+        assert f.attrs["adapt_id"] == SoaOptions(iterations=1).adapt_id
+        sel = f["soa/selected"][:]
+        ad = f["soa/adapted"][:]
+        assert (f["soa/losses"][:][ad, sel[ad]] <= f["soa/losses"][:][ad, 0]).all()
+    # the trained checkpoint is untouched; the adapted weights are elsewhere and differ
+    after = load_checkpoint(ck)["pose_net"]
+    assert all(torch.equal(before[k], after[k]) for k in before)
+    adapted = load_checkpoint(tmp_path / "adapted.pt")["pose_net"]
+    assert any(not torch.equal(before[k], adapted[k]) for k in before)
+
+
+def test_infer_refuses_an_orb_posenet_without_orb(scene, tmp_path, capsys):
+    p, _ = scene["fog"]
+    assert main(["-q", "infer", "--checkpoint", str(scene["checkpoint"]), "--store", str(p),
+                 "--out", str(tmp_path / "x.txt")]) == 2
+    assert "needs ORB" in capsys.readouterr().err
+    assert not (tmp_path / "x.txt").exists()

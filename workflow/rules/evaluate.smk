@@ -1,0 +1,40 @@
+# predictions + ground truth -> metrics/{run}/{adapt_id}/{dataset}/{sequence}.json
+# (+ .segments.txt, the devkit's per-segment rows). Ground truth: the odometry
+# download's own poses/NN.txt (what the paper's evaluator reads); for vKITTI2,
+# the prepared store's poses written as a KITTI pose file.
+
+
+rule groundtruth:
+    output:
+        "groundtruth/{dataset}/{sequence}.txt",
+    input:
+        store="prepared/{dataset}/{sequence}.zarr",
+        src=sources("orbsfm.cli.inspect"),
+    wildcard_constraints:
+        dataset="vkitti2",
+    log:
+        "logs/groundtruth/{dataset}/{sequence}.log",
+    conda:
+        ENV
+    shell:
+        "orbsfm export-poses --store {input.store} --out {output} > {log} 2>&1"
+
+
+rule evaluate:
+    output:
+        metrics="metrics/{run}/{adapt_id}/{dataset}/{sequence}.json",
+        segments="metrics/{run}/{adapt_id}/{dataset}/{sequence}.segments.txt",
+    input:
+        gt=ground_truth_file,
+        pred="predictions/{run}/{adapt_id}/{dataset}/{sequence}.txt",
+        src=sources("orbsfm.cli.evaluate"),
+    params:
+        align=config.get("evaluation", {}).get("align", "7dof"),
+        precision=config.get("evaluation", {}).get("precision", "double"),
+    log:
+        "logs/evaluate/{run}/{adapt_id}/{dataset}/{sequence}.log",
+    conda:
+        ENV
+    shell:
+        "orbsfm evaluate --gt {input.gt} --pred {input.pred} --align {params.align} "
+        "--precision {params.precision} --out {output.metrics} --segments {output.segments} > {log} 2>&1"

@@ -1,0 +1,58 @@
+# models/{run} + test stores -> predictions/{run}/{adapt_id}/{dataset}/{sequence}.txt
+# (KITTI pose file) + .h5 (per-frame outputs; under SOA also every snippet's
+# losses and the selected pass) + .pt (adapted weights; the trained checkpoint
+# is only read). adapt_id "none" = plain inference.
+
+
+rule infer:
+    output:
+        poses="predictions/{run}/none/{dataset}/{sequence}.txt",
+        record="predictions/{run}/none/{dataset}/{sequence}.h5",
+    input:
+        checkpoint="models/{run}/checkpoint_best.pt",
+        store="prepared/{dataset}/{sequence}.zarr",
+        orb=test_orb_input,
+        src=sources("orbsfm.cli.infer"),
+    params:
+        orb=test_orb_arg,
+    wildcard_constraints:
+        dataset="kitti_odometry|vkitti2",
+    threads: 1
+    resources:
+        gpu=1,
+    log:
+        "logs/infer/{run}/none/{dataset}/{sequence}.log",
+    conda:
+        ENV
+    shell:
+        "orbsfm -q infer --checkpoint {input.checkpoint} --store {input.store} {params.orb} "
+        "--out {output.poses} --record {output.record} --threads {threads} > {log} 2>&1"
+
+
+rule adapt:
+    output:
+        poses="predictions/{run}/{adapt_id}/{dataset}/{sequence}.txt",
+        record="predictions/{run}/{adapt_id}/{dataset}/{sequence}.h5",
+        weights="predictions/{run}/{adapt_id}/{dataset}/{sequence}.pt",
+    input:
+        checkpoint="models/{run}/checkpoint_best.pt",
+        store="prepared/{dataset}/{sequence}.zarr",
+        orb=test_orb_input,
+        src=sources("orbsfm.cli.infer"),
+    params:
+        orb=test_orb_arg,
+        options=lambda w: json.dumps(ADAPT[w.adapt_id], sort_keys=True),
+    wildcard_constraints:
+        adapt_id="|".join(ADAPT) or "no-soa-configured",
+        dataset="kitti_odometry|vkitti2",
+    threads: 1
+    resources:
+        gpu=1,
+    log:
+        "logs/adapt/{run}/{adapt_id}/{dataset}/{sequence}.log",
+    conda:
+        ENV
+    shell:
+        "orbsfm -q adapt --checkpoint {input.checkpoint} --store {input.store} {params.orb} "
+        "--options {params.options:q} --out {output.poses} --record {output.record} "
+        "--adapted-checkpoint {output.weights} --threads {threads} > {log} 2>&1"
