@@ -15,6 +15,7 @@ import yaml
 
 from conftest import REPO
 from orbsfm.io.store import open_prepared
+from orbsfm.orb.params import OrbParams, orb_id
 
 pytestmark = pytest.mark.workflow
 
@@ -33,16 +34,18 @@ TINY = {
         "kitti_odometry": {"root": "data/synthetic/kitti_odometry", "sequences": ["00"], "camera": 2},
         "vkitti2": {"root": "data/synthetic/vkitti2", "scenes": ["01"], "conditions": ["clone", "fog"], "camera": 0},
     },
-    "prepare": {"width": 256, "height": 128, "interpolation": "area"},
-    "orb": {"nfeatures": 1000, "scale_factor": 2.0, "nlevels": 8, "edge_threshold": 31, "first_level": 0,
-            "wta_k": 2, "score_type": "harris", "patch_size": 31, "fast_threshold": 20, "gray": "rgb"},
+    "prepare": {"width": 128, "height": 64, "interpolation": "area"},
+    # the synthetic default's ORB values for 64-row frames
+    "orb": {"nfeatures": 1000, "scale_factor": 2.0, "nlevels": 3, "edge_threshold": 8, "first_level": 0,
+            "wta_k": 2, "score_type": "harris", "patch_size": 15, "fast_threshold": 20, "gray": "rgb"},
 }
 TINY["training"] = {
     "defaults": {"depth_encoder": 18, "iterations": 2, "batch_size": 2, "num_workers": 0, "val_every": 2,
                  "val_snippets": 2, "checkpoint_every": 1},
     "runs": {"baseline": {"posenet": "baseline"}, "attention": {"posenet": "attention"}},
 }
-ORB_ID = "c19566eee6"  # the default ORB parameters (tests/test_orb.py pins it)
+TINY["adaptation"] = {"soa": {"iterations": 1}}  # one step between two looks: the cheapest real SOA
+ORB_ID = orb_id(OrbParams.from_mapping(TINY["orb"]))
 
 
 def snakemake(workdir: Path, *args: str, config: str = "tiny.yaml") -> subprocess.CompletedProcess:
@@ -94,7 +97,7 @@ def test_dag_builds_every_prepared_store(workdir):
                       "2011_09_26_drive_0005_02.zarr", "2011_09_26_drive_0005_03.zarr",
                       "Scene01_clone.zarr", "Scene01_fog.zarr"]
     p = open_prepared(workdir / "prepared" / "vkitti2" / "Scene01_fog.zarr")
-    assert p.rgb.shape == (5, 128, 256, 3) and p.attrs["original_size"] == [621, 188]
+    assert p.rgb.shape == (5, 64, 128, 3) and p.attrs["original_size"] == [621, 188]
     # the Eigen test drive 0002 is never rendered, let alone prepared
     assert not (workdir / "data" / "synthetic" / "kitti_raw" / "2011_09_26" / "2011_09_26_drive_0002_sync").exists()
     for log in ("synth/kitti_raw/2011_09_26_drive_0001.log", "prepare/kitti_raw/manifest.log",
@@ -210,7 +213,7 @@ def test_every_run_predicts_and_evaluates_every_test_sequence(workdir):
     from orbsfm.adapt.soa import SoaOptions
     from orbsfm.io.poses import read_pose_file
 
-    soa = SoaOptions().adapt_id
+    soa = SoaOptions(iterations=1).adapt_id
     seqs = ["kitti_odometry/00", "vkitti2/Scene01_clone", "vkitti2/Scene01_fog"]
     for run in ("baseline", "attention"):
         for adapt in ("none", soa):

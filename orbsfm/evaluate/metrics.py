@@ -113,7 +113,7 @@ def trajectory_distances(positions: np.ndarray, precision: str = "double") -> np
 
 def segment_errors(gt: np.ndarray, pred: np.ndarray, present: np.ndarray | None = None,
                    precision: str = "double", lengths: tuple[float, ...] = LENGTHS_M,
-                   step: int = STEP_FRAMES) -> Segments:
+                   step: int = STEP_FRAMES, inverses: tuple[np.ndarray, np.ndarray] | None = None) -> Segments:
     """The KITTI devkit's segment errors.
 
     Args:
@@ -122,6 +122,10 @@ def segment_errors(gt: np.ndarray, pred: np.ndarray, present: np.ndarray | None 
         present: (N,) bool, frames the prediction has; a segment counts only
             when its first and last frames are present. Default: all.
         precision: "double" (kitti-odom-eval) or "devkit" (the C++ devkit's floats).
+        inverses: (inv(gt), inv(pred)) when the caller has them (double precision).
+
+    Double precision inverts every pose once and composes, inv(dPred) dGT =
+    inv(P_l) P_f inv(G_f) G_l; devkit precision inverts the deltas as the C++ does.
     """
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
@@ -143,7 +147,11 @@ def segment_errors(gt: np.ndarray, pred: np.ndarray, present: np.ndarray | None 
     if present is not None:
         keep &= present[f] & present[np.minimum(last, n - 1)]
     f, L, last = f[keep], L[keep], last[keep]
-    err = between(between(pred[f], pred[last]), between(gt[f], gt[last]))
+    if precision == "devkit":
+        err = between(between(pred[f], pred[last]), between(gt[f], gt[last]))
+    else:
+        inv_gt, inv_pred = inverses if inverses is not None else (affine_inverse(gt), affine_inverse(pred))
+        err = (inv_pred[last] @ pred[f]) @ (inv_gt[f] @ gt[last])
     frames = (last - f + 1).astype(np.float64)
     if precision == "double":
         d = 0.5 * (err[:, 0, 0] + err[:, 1, 1] + err[:, 2, 2] - 1.0)
@@ -175,6 +183,26 @@ def mean_segment_errors(segments: list[Segments] | Segments, precision: str = "d
         return (float(np.cumsum(t.astype(np.float32), dtype=np.float32)[-1] / n),
                 float(np.cumsum(r.astype(np.float32), dtype=np.float32)[-1] / n))
     return float(t.mean()), float(r.mean())
+
+
+def affine_inverse(T: np.ndarray) -> np.ndarray:
+    """Exact inverse of (..., 4, 4) matrices with last row (0, 0, 0, 1).
+
+    The 3x3 block is inverted through its adjugate (its true inverse, not its
+    transpose: see ``between``), vectorised; about 10x faster than
+    ``np.linalg.inv`` on a stack of 4x4 matrices.
+    """
+    A = T[..., :3, :3]
+    c0 = np.cross(A[..., 1, :], A[..., 2, :])
+    c1 = np.cross(A[..., 2, :], A[..., 0, :])
+    c2 = np.cross(A[..., 0, :], A[..., 1, :])
+    det = (A[..., 0, :] * c0).sum(-1)
+    inv3 = np.stack([c0, c1, c2], axis=-1) / det[..., None, None]
+    out = np.zeros(T.shape)
+    out[..., :3, :3] = inv3
+    out[..., :3, 3] = -(inv3 @ T[..., :3, 3, None])[..., 0]
+    out[..., 3, 3] = 1.0
+    return out
 
 
 def between(A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -232,9 +260,10 @@ def evaluate(gt: np.ndarray, pred: np.ndarray, frames: np.ndarray | None = None,
     ate = float(np.sqrt(((aligned[:, :3, 3] - g_rel[:, :3, 3]) ** 2).sum(axis=1).mean()))
 
     consecutive = np.flatnonzero(np.diff(frames) == 1)
-    rel_gt = between(g_rel[consecutive], g_rel[consecutive + 1])
-    rel_pred = between(aligned[consecutive], aligned[consecutive + 1])
-    rel_err = between(rel_gt, rel_pred)
+    inv_g, inv_a = affine_inverse(g_rel), affine_inverse(aligned)
+    i, j = consecutive, consecutive + 1
+    # inv(inv(G_i) G_j) inv(P_i) P_j = inv(G_j) G_i inv(P_i) P_j
+    rel_err = (inv_g[j] @ g_rel[i]) @ (inv_a[i] @ aligned[j])
     rpe_t = float(np.sqrt((rel_err[:, :3, 3] ** 2).sum(axis=1)).mean()) if len(consecutive) else math.nan
     rpe_r = float(np.degrees(_rotation_angle(rel_err)).mean()) if len(consecutive) else math.nan
 
@@ -244,7 +273,13 @@ def evaluate(gt: np.ndarray, pred: np.ndarray, frames: np.ndarray | None = None,
     full_pred[frames] = aligned
     present = np.zeros(len(gt), bool)
     present[frames] = True
-    seg = segment_errors(full_gt, full_pred, present, precision)
+    inverses = None
+    if precision == "double":
+        inv_full_gt = affine_inverse(full_gt) if len(frames) != len(gt) else inv_g
+        inv_full_pred = np.tile(np.eye(4), (len(gt), 1, 1))
+        inv_full_pred[frames] = inv_a
+        inverses = (inv_full_gt, inv_full_pred)
+    seg = segment_errors(full_gt, full_pred, present, precision, inverses=inverses)
     if len(seg):
         t_mean, r_mean = mean_segment_errors(seg, precision)
         t_pct, r_deg, note = t_mean * 100.0, math.degrees(r_mean) * 100.0, None
