@@ -19,6 +19,17 @@ def reference_dir() -> Path | None:
     return None
 
 
+@pytest.fixture(scope="module")
+def one_torch_thread():
+    """Small tensors on 2 shared cores: OpenMP threads spin against each other (30x slower measured)."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 @pytest.fixture(scope="session")
 def reference() -> Path:
     ref = reference_dir()

@@ -26,12 +26,7 @@ SIZE = (128, 64)
 FRAMES = 8
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")
@@ -106,6 +101,29 @@ def test_decoders_only_leaves_the_encoders_untouched(scene):
     after = pose_net.state_dict()
     assert all(torch.equal(before[k], after[k]) for k in before if "encoder" in k)
     assert any(not torch.equal(before[k], after[k]) for k in before if k.startswith("decoder"))
+
+
+def test_consecutive_pairs_warp_each_frame_against_the_next(scene):
+    from orbsfm.adapt.soa import snippet_losses
+    from orbsfm.infer.trajectory import batch_inputs
+
+    depth_net, pose_net, _ = load_networks(scene["checkpoint"])
+    depth_net.eval(), pose_net.eval()
+    p, o = scene["fog"]
+    items = SnippetDataset([p], [o], length=3)
+    with torch.no_grad():
+        rgb, net, orb, K = batch_inputs([items[0]], "cpu")
+        first = snippet_losses(depth_net, pose_net, rgb, net, orb, K, SoaOptions().weights, "target_first")
+        cons = snippet_losses(depth_net, pose_net, rgb, net, orb, K, SoaOptions().weights, "consecutive")
+        two = SnippetDataset([p], [o], length=2)
+        r01, n01, o01, _ = batch_inputs([two[0]], "cpu")
+        r12, n12, o12, _ = batch_inputs([two[1]], "cpu")
+        a = snippet_losses(depth_net, pose_net, r01, n01, o01, K, SoaOptions().weights)
+        b = snippet_losses(depth_net, pose_net, r12, n12, o12, K, SoaOptions().weights)
+    # consecutive = the (0, 1) and (1, 2) pair terms; target_first has (0, 2) instead of (1, 2)
+    assert torch.allclose(cons["photometric"], a["photometric"] + b["photometric"], rtol=1e-5)
+    assert not torch.allclose(first["photometric"], cons["photometric"])
+    assert torch.equal(first["pose"], cons["pose"])
 
 
 def test_adapt_id_names_every_option():

@@ -17,13 +17,7 @@ SIZE = (416, 128)  # (W, H)
 SKY_DEPTH = 1000.0
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _one_thread():
-    """Small tensors on 2 shared cores: OpenMP threads spin against each other (30x slower measured)."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")

@@ -27,12 +27,7 @@ def tiny_sets(tiny_trees, tmp_path_factory):
     return SnippetDataset(prep, orb), SnippetDataset(prep[1:], orb[1:])
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _options(**kw) -> RunOptions:

@@ -32,6 +32,7 @@ from orbsfm.errors import check_known_fields
 from orbsfm.train.options import LossWeights
 
 SELECTION_LOSSES = ("photometric+geometry", "photometric")
+PAIRS = ("target_first", "consecutive")
 ADAPT = ("all", "decoders")
 BATCHNORM = ("train", "eval")
 
@@ -53,6 +54,13 @@ class SoaOptions:
         adapt: "all" parameters of both networks, or "decoders" only.
         reset_optimizer: a fresh Adam for every snippet (released) or one for the sequence.
         batchnorm: "train" (released: statistics of the snippet) or "eval" (frozen).
+        pairs: which frame pairs of a snippet are warped: "target_first" (released:
+            frame 0 against every other) or "consecutive" ((0, 1), (1, 2), ...:
+            one reading of the paper's "each pair of frames"). Identical for L = 2.
+
+    Losses are sums over pairs and directions, as in training; the paper's
+    "average" differs by a constant factor, which neither the selection nor
+    Adam's step sees.
     """
 
     snippet_length: int = 3
@@ -65,13 +73,15 @@ class SoaOptions:
     adapt: str = "all"
     reset_optimizer: bool = True
     batchnorm: str = "train"
+    pairs: str = "target_first"
 
     def __post_init__(self) -> None:
         if self.snippet_length < 2:
             raise ValueError(f"snippet_length must be >= 2, got {self.snippet_length}")
         if self.iterations < 0:
             raise ValueError(f"iterations must be >= 0, got {self.iterations}")
-        for name, allowed in (("selection_loss", SELECTION_LOSSES), ("adapt", ADAPT), ("batchnorm", BATCHNORM)):
+        for name, allowed in (("selection_loss", SELECTION_LOSSES), ("adapt", ADAPT), ("batchnorm", BATCHNORM),
+                              ("pairs", PAIRS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
 
@@ -114,8 +124,9 @@ class SoaRecord:
 
 def snippet_losses(depth_net: torch.nn.Module, pose_net: torch.nn.Module, rgb: torch.Tensor,
                    net_rgb: torch.Tensor, orb: torch.Tensor | None, K: torch.Tensor,
-                   weights: LossWeights) -> dict[str, torch.Tensor]:
-    """Losses of one snippet with frame 0 as target and every other frame as a reference.
+                   weights: LossWeights, pairs: str = "target_first") -> dict[str, torch.Tensor]:
+    """Losses of one snippet: frame 0 against every other (``target_first``) or
+    each frame against the next (``consecutive``), both directions.
 
     Args:
         rgb, net_rgb: (1, L, 3, H, W) in [0, 1] and normalised.
@@ -133,15 +144,17 @@ def snippet_losses(depth_net: torch.nn.Module, pose_net: torch.nn.Module, rgb: t
     depth = 1.0 / depth_net(net_rgb[0])[:, None]  # (L, 1, 1, H, W)
     photo = geo = rgb.new_zeros(())
     first_pose = None
-    for j in range(1, length):
-        pair = lambda a, c, x: torch.cat([x[:, a], x[:, c]], 1)
-        o = (lambda a, c: None) if orb is None else (lambda a, c: pair(a, c, orb))
-        fwd = pose_net(pair(0, j, net_rgb), o(0, j))
-        inv = pose_net(pair(j, 0, net_rgb), o(j, 0))
-        if j == 1:
+    pair = lambda a, c, x: torch.cat([x[:, a], x[:, c]], 1)
+    o = (lambda a, c: None) if orb is None else (lambda a, c: pair(a, c, orb))
+    frame_pairs = [(0, j) for j in range(1, length)] if pairs == "target_first" else \
+        [(j, j + 1) for j in range(length - 1)]
+    for a, j in frame_pairs:
+        fwd = pose_net(pair(a, j, net_rgb), o(a, j))
+        inv = pose_net(pair(j, a, net_rgb), o(j, a))
+        if (a, j) == (0, 1):
             first_pose = fwd
-        p1, g1 = pair_loss(rgb[:, 0], rgb[:, j], depth[0], depth[j], fwd, K)
-        p2, g2 = pair_loss(rgb[:, j], rgb[:, 0], depth[j], depth[0], inv, K)
+        p1, g1 = pair_loss(rgb[:, a], rgb[:, j], depth[a], depth[j], fwd, K)
+        p2, g2 = pair_loss(rgb[:, j], rgb[:, a], depth[j], depth[a], inv, K)
         photo, geo = photo + p1 + p2, geo + g1 + g2
     smooth = sum(edge_aware_smoothness(1.0 / depth[f], rgb[:, f]) for f in range(length))
     total = weights.photometric * photo + weights.smoothness * smooth + weights.geometry * geo
@@ -209,7 +222,7 @@ def adapt_sequence(depth_net: torch.nn.Module, pose_net: torch.nn.Module, snippe
         best, best_state, best_pose = np.inf, None, None
         for it in range(k):
             with torch.set_grad_enabled(it < k - 1):  # the last pass only looks
-                out = snippet_losses(depth_net, pose_net, rgb, net_rgb, orb, K, options.weights)
+                out = snippet_losses(depth_net, pose_net, rgb, net_rgb, orb, K, options.weights, options.pairs)
             sel = select(out)
             if not np.isfinite(sel):
                 raise FloatingPointError(f"non-finite SOA loss at pair {t}, pass {it}")

@@ -57,6 +57,7 @@ $defs:
       adapt: {enum: [all, decoders]}
       reset_optimizer: {type: boolean}
       batchnorm: {enum: [train, eval]}
+      pairs: {enum: [target_first, consecutive]}
   size:
     type: array
     items: {type: integer, minimum: 16, maximum: 4096}
