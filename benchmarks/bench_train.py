@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_train.py [--threads 2]
 
-1. The synthetic default (416x128, batch 4, DepthNet-18, attention PoseNet)
+1. The synthetic default (128x64, its ORB values, batch 4, DepthNet-18, attention PoseNet)
    and the paper's setting (832x256, batch 4, DepthNet-50, attention PoseNet):
    a few Trainer steps from real stores, with DataLoader workers; reports
    seconds a step and the share of wall time the loop waited for a batch.
@@ -26,7 +26,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--steps", type=int, default=6)
-    ap.add_argument("--paper-steps", type=int, default=2)
+    ap.add_argument("--paper-steps", type=int, default=2, help="0 skips the 832x256 measurement")
     args = ap.parse_args()
 
     import torch
@@ -46,11 +46,14 @@ def main() -> None:
     try:
         layouts.write_kitti_odometry(tmp / "raw", "00", layouts.make_drive(7, 20))
         src = read_sequence(tmp / "raw", "00", 2)
-        for label, size, depth, steps in (("synthetic_416x128", (416, 128), 18, args.steps),
-                                          ("paper_832x256", (832, 256), 50, args.paper_steps)):
+        demo_orb = OrbParams(nlevels=3, edge_threshold=8, patch_size=15)  # config/config.yaml
+        for label, size, depth, steps, orb_params in (("synthetic_128x64", (128, 64), 18, args.steps, demo_orb),
+                                                      ("paper_832x256", (832, 256), 50, args.paper_steps, OrbParams())):
+            if steps < 1:
+                continue
             p, o = tmp / f"{label}.zarr", tmp / f"{label}_orb.zarr"
             prepare_sequence(src, p, size, progress=False)
-            extract_sequence(p, o, OrbParams(), progress=False)
+            extract_sequence(p, o, orb_params, progress=False)
             opt = RunOptions.from_mapping(dict(posenet="attention", depth_encoder=depth, iterations=steps + 1,
                                                batch_size=4, num_workers=2, checkpoint_every=10_000))
             out = tmp / f"m_{label}"

@@ -15,7 +15,7 @@ synthetic:
     # 0002 is one of the 28 Eigen test drives: rendered like a download, and
     # left out of training by the split, as on real KITTI.
     drives: ["0001", "0002", "0005", "0011", "0014"]
-    frames: 60                    # >= 60 frames: each route has a full stop to remove
+    frames: 100                   # a full stop to remove, and a 70-90 degree turn (60 frames: no turn)
   kitti_odometry:
     sequences: ["00", "01"]
     frames: 100                   # 100 frames: a turn, speed changes and a full stop
