@@ -34,4 +34,4 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_prepare.py
 
 clean:
-	rm -rf data prepared logs results .snakemake
+	rm -rf data prepared orb models predictions metrics groundtruth logs results .snakemake
