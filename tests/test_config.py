@@ -88,3 +88,21 @@ def test_snakemake_refuses_an_invalid_config_before_any_job(tmp_path):
                          capture_output=True, text=True)
     assert res.returncode != 0
     assert "prepare.interpolation: 'nearest' is not one of ['area', 'linear', 'cubic']" in res.stdout + res.stderr
+
+
+def test_paper_tables_are_complete():
+    """config/paper_tables.yaml: the paper's Tables I-III, every cell present; spot values from the PDF."""
+    import yaml
+
+    t = yaml.safe_load((REPO / "config" / "paper_tables.yaml").read_text())
+    metrics = ("ate_m", "t_err_pct", "r_err_deg_per_100m")
+    assert len(t["table1"]) == 8 and len(t["table2"]) == 4 and len(t["table3"]) == 6
+    for row in t["table1"]:
+        assert all(sorted(row[m]) == [f"{i:02d}" for i in range(11)] for m in metrics), row["method"]
+    for row in t["table3"]:
+        assert all(sorted(row[m][s]) == ["clone", "fog", "kitti", "morning"] for m in metrics for s in ("01", "20"))
+    by = {r["method"]: r for r in t["table1"]}
+    assert by["Ours (attention, with SOA)"]["ate_m"]["07"] == 3.52 and by["SC-SfMLearner"]["t_err_pct"]["01"] == 165.86
+    # Table II's default row is Table I's attention + SOA on 07 and 09
+    assert t["table2"][0]["ate_m"] == {"07": 3.52, "09": 7.15}
+    assert {r["method"]: r for r in t["table3"]}["Ours"]["ate_m"]["20"]["fog"] == 10.61
