@@ -32,3 +32,15 @@ def check_known_fields(cls: type, values: "dict", what: str) -> None:
     unknown = set(values) - {f.name for f in fields(cls)}
     if unknown:
         raise ValueError(f"unknown {what}(s): {sorted(unknown)}")
+
+
+def dataclass_from_mapping(cls: type, values: "dict", what: str, nested: "dict[str, type]"):
+    """``cls(**values)`` after checking the keys, building the ``nested`` dataclass fields from mappings."""
+    from collections.abc import Mapping
+
+    values = dict(values)
+    check_known_fields(cls, values, what)
+    for name, sub in nested.items():
+        if isinstance(values.get(name), Mapping):
+            values[name] = sub(**values[name])
+    return cls(**values)

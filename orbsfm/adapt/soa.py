@@ -28,7 +28,7 @@ from typing import Any, Mapping
 import numpy as np
 import torch
 
-from orbsfm.errors import check_known_fields
+from orbsfm.errors import dataclass_from_mapping
 from orbsfm.train.options import LossWeights
 
 SELECTION_LOSSES = ("photometric+geometry", "photometric")
@@ -87,11 +87,7 @@ class SoaOptions:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> "SoaOptions":
-        values = dict(values)
-        check_known_fields(cls, values, "adaptation option")
-        if isinstance(values.get("weights"), Mapping):
-            values["weights"] = LossWeights(**values["weights"])
-        return cls(**values)
+        return dataclass_from_mapping(cls, values, "adaptation option", {"weights": LossWeights})
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

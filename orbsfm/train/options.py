@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Any, Mapping
 
-from orbsfm.errors import check_known_fields
+from orbsfm.errors import dataclass_from_mapping
 
 POSENETS = ("baseline", "concat", "attention")
 
@@ -66,13 +66,8 @@ class RunOptions:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> "RunOptions":
-        values = dict(values)
-        check_known_fields(cls, values, "training option")
-        if isinstance(values.get("weights"), Mapping):
-            values["weights"] = LossWeights(**values["weights"])
-        if isinstance(values.get("densify"), Mapping):
-            values["densify"] = DensifyOptions(**values["densify"])
-        return cls(**values)
+        return dataclass_from_mapping(cls, values, "training option",
+                                      {"weights": LossWeights, "densify": DensifyOptions})
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

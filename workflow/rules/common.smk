@@ -112,8 +112,9 @@ def test_sequences():
 
 
 def run_uses_orb(run):
-    opts = {**config["training"]["defaults"], **config["training"]["runs"][run]}
-    return opts.get("posenet", "attention") != "baseline"
+    from orbsfm.train.options import RunOptions
+
+    return RunOptions.from_mapping(json.loads(run_options(run))).uses_orb
 
 
 def metric_files():
