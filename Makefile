@@ -8,7 +8,7 @@ export ORBSFM_REFERENCE_DIR ?= $(abspath ../shared/reference)
 # rules call `orbsfm`: the venv's bin comes first, activated or not
 export PATH := $(abspath $(BIN)):$(PATH)
 
-.PHONY: venv demo test test-fast lint bench clean
+.PHONY: venv demo all test test-fast lint bench clean
 
 venv: $(STAMP)
 
@@ -18,8 +18,16 @@ $(STAMP): pyproject.toml requirements.lock
 	$(BIN)/pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
+# The synthetic default, end to end: renders the world, trains, adapts, evaluates,
+# and builds Table I (results/table1.csv, .md, .provenance.json), printed at the end.
 demo: $(STAMP)
+	$(BIN)/snakemake --cores $(CORES) results/table1.csv
+	@cat results/table1.md
+
+# Everything: the three tables, the figures and the HTML report.
+all: $(STAMP)
 	$(BIN)/snakemake --cores $(CORES)
+	$(BIN)/snakemake --report results/report.html
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -9,6 +9,9 @@ min_version("9.0")
 configfile: "config/config.yaml"
 
 
+report: "workflow/report/workflow.rst"
+
+
 include: "workflow/rules/common.smk"
 include: "workflow/rules/synth.smk"
 include: "workflow/rules/prepare.smk"
@@ -16,6 +19,8 @@ include: "workflow/rules/orb.smk"
 include: "workflow/rules/train.smk"
 include: "workflow/rules/infer.smk"
 include: "workflow/rules/evaluate.smk"
+include: "workflow/rules/tables.smk"
+include: "workflow/rules/figures.smk"
 
 
 rule all:
@@ -23,5 +28,7 @@ rule all:
         prepared_stores(),
         "prepared/kitti_raw/manifest.json",
         orb_stores(),
-        metric_files(),
+        table_targets(),
+        trajectory_figures(),
+        attention_figures(),
     default_target: True

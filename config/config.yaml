@@ -104,3 +104,36 @@ adaptation:
 evaluation:
   align: 7dof                     # the paper's protocol (kitti-odom-eval --align 7dof)
   precision: double               # double (kitti-odom-eval) | devkit (the C++ devkit's float32)
+  # The synthetic routes are 50-100 m long, too short for KITTI's 100..800 m
+  # segments: Trans. and Rot. err. use 10..50 m here (recorded in every metric file).
+  segment_lengths: [10, 20, 30, 40, 50]
+
+# results/table{1,2,3}.csv (+ .md in the paper's layout, + .provenance.json).
+# A method is run/adaptation: a training run, and `none` or a setting above.
+tables:
+  paper: config/paper_tables.yaml
+  table1:                         # KITTI odometry sequences (here: the synthetic ones)
+    methods: [baseline/none, baseline/soa, attention/none, attention/soa]
+    constant_velocity: true       # the straight-line guess every method must beat
+    external: {}                  # label: folder of NN.txt pose files (another method's results)
+  table2:                         # SOA ablation of one run (paper: attention on 07 and 09)
+    run: attention
+    base: soa
+    sequences: ["00", "01"]
+    variants:                     # each = `base` updated; frames = snippet_length
+      - {iterations: 2, selective: true, snippet_length: 3}
+      - {iterations: 2, selective: false, snippet_length: 3}
+      - {iterations: 2, selective: true, snippet_length: 5}
+      - {iterations: 3, selective: true, snippet_length: 3}
+  table3:                         # vKITTI2 scenes x conditions
+    methods: [baseline/none, attention/none, attention/soa]
+    constant_velocity: true
+    kitti: {}                     # scene: dataset/sequence of the KITTI footage it clones (K column); none synthetic
+
+# results/figures/: trajectories of every table sequence, and attention overlays.
+figures:
+  attention:
+    run: attention
+    sequences: [kitti_odometry/00]
+    frames: [30, 70]              # overlays on frames n (paper Fig. 4)
+    intervals: [1, 2, 4, 8]       # frame-interval study: frames n and n + k (paper Fig. 5)

@@ -90,3 +90,34 @@ adaptation:
 evaluation:
   align: 7dof
   precision: double
+  segment_lengths: [100, 200, 300, 400, 500, 600, 700, 800]   # the KITTI devkit's
+
+tables:
+  paper: config/paper_tables.yaml
+  table1:
+    methods: [baseline/none, baseline/soa, concat/none, concat/soa, attention/none, attention/soa]
+    constant_velocity: true
+    external: {}                  # e.g. SfMLearner: /path/to/sfmlearner_poses (00.txt ... 10.txt)
+  table2:
+    run: attention
+    base: soa
+    sequences: ["07", "09"]
+    variants:
+      - {iterations: 2, selective: true, snippet_length: 3}
+      - {iterations: 2, selective: false, snippet_length: 3}
+      - {iterations: 2, selective: true, snippet_length: 5}
+      - {iterations: 3, selective: true, snippet_length: 3}
+  table3:
+    methods: [baseline/none, attention/none, attention/soa]
+    constant_velocity: true
+    # The K column: the KITTI footage each vKITTI2 scene clones, as dataset/sequence
+    # of a prepared store (e.g. a KITTI-raw drive and camera). Set it for your download:
+    #   kitti: {"01": kitti_raw/2011_09_26_drive_XXXX_02, "20": kitti_raw/...}
+    kitti: {}
+
+figures:
+  attention:
+    run: attention
+    sequences: [kitti_odometry/09, vkitti2/Scene01_fog]
+    frames: [100, 500]
+    intervals: [1, 2, 4, 8]

@@ -24,6 +24,7 @@ _FILE_KEYS = (
     ("datasets", "kitti_raw", "test_scenes"),
     ("datasets", "kitti_raw", "static_frames"),
     ("datasets", "kitti_raw", "odometry_mapping"),
+    ("tables", "paper"),
 )
 
 
@@ -85,6 +86,8 @@ def validate_config(
     schema = load_yaml(schema_path)
     validator = jsonschema.Draft202012Validator(schema)
     problems = [_describe(e) for e in sorted(validator.iter_errors(config), key=lambda e: list(map(str, e.absolute_path)))]
+    if not problems:
+        problems = _cross_references(config)
     if not problems and check_paths:
         problems = _missing_paths(config, Path(base_dir))
     if problems:
@@ -98,6 +101,45 @@ def _get(config: Mapping[str, Any], keys: tuple[str, ...]) -> Any:
             return None
         node = node[k]
     return node
+
+
+def _cross_references(config: Mapping[str, Any]) -> list[str]:
+    """Names the tables and figures use must exist: runs, adaptation settings, sequences."""
+    runs = _get(config, ("training", "runs")) or {}
+    defaults = _get(config, ("training", "defaults")) or {}
+    settings = _get(config, ("adaptation",)) or {}
+    problems = []
+
+    def check_method(where: str, method: str) -> None:
+        run, adaptation = method.split("/")
+        if run not in runs:
+            problems.append(f"{where}: {method!r} names run {run!r}, not one of training.runs {sorted(runs)}")
+        if adaptation != "none" and adaptation not in settings:
+            problems.append(f"{where}: {method!r} names adaptation {adaptation!r}, "
+                            f"neither 'none' nor one of adaptation {sorted(settings)}")
+
+    for table in ("table1", "table3"):
+        for i, m in enumerate(_get(config, ("tables", table, "methods")) or []):
+            check_method(f"tables.{table}.methods.{i}", m)
+    t2 = _get(config, ("tables", "table2"))
+    if t2:
+        if t2["run"] not in runs:
+            problems.append(f"tables.table2.run: {t2['run']!r} is not one of training.runs {sorted(runs)}")
+        if t2["base"] not in settings:
+            problems.append(f"tables.table2.base: {t2['base']!r} is not one of adaptation {sorted(settings)}")
+        odo = _get(config, ("datasets", "kitti_odometry", "sequences")) or []
+        for s in t2["sequences"]:
+            if s not in odo:
+                problems.append(f"tables.table2.sequences: {s!r} is not one of datasets.kitti_odometry.sequences {odo}")
+    att = _get(config, ("figures", "attention"))
+    if att:
+        run = att["run"]
+        posenet = {**defaults, **runs.get(run, {})}.get("posenet")
+        if run not in runs:
+            problems.append(f"figures.attention.run: {run!r} is not one of training.runs {sorted(runs)}")
+        elif posenet != "attention":
+            problems.append(f"figures.attention.run: run {run!r} has posenet {posenet!r}; the figure needs 'attention'")
+    return problems
 
 
 def _missing_paths(config: Mapping[str, Any], base: Path) -> list[str]:
@@ -117,4 +159,7 @@ def _missing_paths(config: Mapping[str, Any], base: Path) -> list[str]:
         value = _get(config, keys)
         if value is not None and not (base / value).is_file():
             problems.append(f"{'.'.join(keys)}: file {value!r} does not exist")
+    for label, folder in (_get(config, ("tables", "table1", "external")) or {}).items():
+        if not (base / folder).is_dir():
+            problems.append(f"tables.table1.external.{label}: folder {folder!r} does not exist")
     return problems

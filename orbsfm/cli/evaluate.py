@@ -22,7 +22,7 @@ def run(args: argparse.Namespace) -> int:
     if pred.columns == 12 and len(pred) < len(gt) and not args.allow_missing:
         raise InputError(pred.path, f"{len(pred)} poses, but the ground truth {gt.path} has {len(gt)} "
                                     "(for a prediction of some frames only, write 13 columns, frame index first)")
-    res = evaluate(gt.poses, pred.poses, pred.frames, args.align, args.precision)
+    res = evaluate(gt.poses, pred.poses, pred.frames, args.align, args.precision, tuple(args.lengths))
     record = {"gt": str(gt.path), "pred": str(pred.path), **res.to_dict()}
     record = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in record.items()}
     if args.segments:

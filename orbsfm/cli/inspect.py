@@ -1,4 +1,4 @@
-"""``orbsfm info``, ``orbsfm check-config`` and ``orbsfm export-poses``: look before running."""
+"""``orbsfm info``, ``check-config``, ``export-poses`` and ``constant-velocity``: look before running."""
 
 from __future__ import annotations
 
@@ -16,6 +16,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.command == "export-poses":
         return _export_poses(args)
+    if args.command == "constant-velocity":
+        return _constant_velocity(args)
     return _info(args)
 
 
@@ -28,6 +30,16 @@ def _export_poses(args: argparse.Namespace) -> int:
     if p.poses is None:
         raise InputError(Path(args.store), "store has no ground-truth poses")
     write_pose_file(args.out, p.poses)
+    return 0
+
+
+def _constant_velocity(args: argparse.Namespace) -> int:
+    """The straight-line guess for a store's frames (1 m a frame; 7-DoF alignment fixes the scale)."""
+    from orbsfm.core.trajectory import constant_velocity
+    from orbsfm.io.poses import write_pose_file
+    from orbsfm.io.store import open_prepared
+
+    write_pose_file(args.out, constant_velocity(len(open_prepared(args.store))))
     return 0
 
 

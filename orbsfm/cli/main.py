@@ -153,6 +153,8 @@ def _evaluate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--precision", choices=["double", "devkit"], default="double",
                    help="double: kitti-odom-eval's arithmetic (the paper's numbers); devkit: the official "
                         "C++ devkit's 32-bit floats, row for row")
+    p.add_argument("--lengths", type=float, nargs="+", default=[100.0 * i for i in range(1, 9)], metavar="M",
+                   help="segment lengths in m (default: the devkit's 100 200 ... 800)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.add_argument("--out", help="also write the JSON object to this file")
     p.add_argument("--segments", help="write the per-segment rows here, in the devkit's errors/NN.txt format")
@@ -169,9 +171,44 @@ def _info(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--store", required=True)
     e.add_argument("--out", required=True)
     e.set_defaults(module="orbsfm.cli.inspect", command="export-poses")
+    g = sub.add_parser("constant-velocity", help="the straight-line constant-velocity guess for a store's frames")
+    g.add_argument("--store", required=True)
+    g.add_argument("--out", required=True)
+    g.set_defaults(module="orbsfm.cli.inspect", command="constant-velocity")
     c = sub.add_parser("check-config", help="validate a config file against the workflow schema")
     c.add_argument("config")
     c.set_defaults(module="orbsfm.cli.inspect", command="check-config")
+
+
+def _tables(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("table", help="metric files -> results/tableN.csv, .md (paper layout) and .provenance.json")
+    p.add_argument("--spec", required=True, help="the table's cells as JSON (the workflow builds it from the config)")
+    p.add_argument("--out", required=True, help="results/tableN.csv; the .md and .provenance.json go beside it")
+    p.set_defaults(module="orbsfm.cli.tables")
+    a = sub.add_parser("audit", help="re-hash a table's provenance chain; exit 1 naming the first changed artifact")
+    a.add_argument("table", help="results/tableN.csv (its .provenance.json is read)")
+    a.add_argument("--quiet-tree", action="store_true", help="print only the verdict, not the tree")
+    a.set_defaults(module="orbsfm.cli.tables")
+
+
+def _figures(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("plot-trajectories", help="top view of ground truth and predictions, aligned as evaluated (Fig. 6)")
+    p.add_argument("--gt", required=True, help="ground-truth KITTI pose file")
+    p.add_argument("--pred", nargs="+", required=True, metavar="LABEL=PATH", help="predicted KITTI pose files")
+    p.add_argument("--align", choices=["none", "scale", "6dof", "7dof"], default="7dof")
+    p.add_argument("--title", default="")
+    p.add_argument("--out", required=True, help="PNG to write")
+    p.set_defaults(module="orbsfm.cli.figures", command="plot-trajectories")
+    a = sub.add_parser("plot-attention", help="attention overlays on frames n, and n paired with n+k (Figs. 4, 5)")
+    a.add_argument("--checkpoint", required=True, help="checkpoint of an attention PoseNet run")
+    a.add_argument("--store", required=True, help="prepared store of the sequence")
+    a.add_argument("--orb", required=True, help="its ORB store")
+    a.add_argument("--frames", type=int, nargs="+", required=True, help="frames n of the overlays")
+    a.add_argument("--intervals", type=int, nargs="+", required=True, help="gaps k of the frame-interval study")
+    a.add_argument("--title", default="")
+    a.add_argument("--threads", type=int, default=None)
+    a.add_argument("--out", required=True, help="PNG to write")
+    a.set_defaults(module="orbsfm.cli.figures", command="plot-attention")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -181,7 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"orbsfm {__version__}")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_synth, _prepare, _manifest, _orb, _train, _infer, _evaluate, _info):
+    for add in (_synth, _prepare, _manifest, _orb, _train, _infer, _evaluate, _info, _tables, _figures):
         add(sub)
     return parser
 

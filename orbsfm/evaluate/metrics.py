@@ -71,7 +71,7 @@ class Evaluation:
     """Metrics of one predicted trajectory against ground truth.
 
     Segment metrics are None (with ``segment_note`` saying why) when no
-    100 m segment fits in the trajectory.
+    segment of the shortest length (100 m by the devkit) fits in the trajectory.
     """
 
     ate_m: float
@@ -85,6 +85,7 @@ class Evaluation:
     precision: str
     scale: float
     segment_note: str | None = None
+    segment_lengths_m: tuple[float, ...] = LENGTHS_M
     per_segment: Segments | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -222,7 +223,7 @@ def _rotation_angle(R: np.ndarray) -> np.ndarray:
 
 
 def evaluate(gt: np.ndarray, pred: np.ndarray, frames: np.ndarray | None = None, align_mode: str = "7dof",
-             precision: str = "double") -> Evaluation:
+             precision: str = "double", lengths: tuple[float, ...] = LENGTHS_M) -> Evaluation:
     """All metrics of one sequence.
 
     Args:
@@ -232,7 +233,12 @@ def evaluate(gt: np.ndarray, pred: np.ndarray, frames: np.ndarray | None = None,
             simply not evaluated (as kitti-odom-eval does).
         align_mode: none | scale | 6dof | 7dof.
         precision: double | devkit.
+        lengths: segment lengths in m (the devkit's 100..800; shorter ones for
+            trajectories under 100 m, such as the synthetic default's).
     """
+    lengths = tuple(float(v) for v in lengths)
+    if not lengths or min(lengths) <= 0:
+        raise ValueError(f"segment lengths must be positive, got {lengths}")
     if align_mode not in ALIGNMENTS:
         raise ValueError(f"alignment must be one of {ALIGNMENTS}, got {align_mode!r}")
     if precision not in PRECISIONS:
@@ -279,15 +285,16 @@ def evaluate(gt: np.ndarray, pred: np.ndarray, frames: np.ndarray | None = None,
         inv_full_pred = np.tile(np.eye(4), (len(gt), 1, 1))
         inv_full_pred[frames] = inv_a
         inverses = (inv_full_gt, inv_full_pred)
-    seg = segment_errors(full_gt, full_pred, present, precision, inverses=inverses)
+    seg = segment_errors(full_gt, full_pred, present, precision, lengths=lengths, inverses=inverses)
     if len(seg):
         t_mean, r_mean = mean_segment_errors(seg, precision)
         t_pct, r_deg, note = t_mean * 100.0, math.degrees(r_mean) * 100.0, None
     else:
         span = trajectory_distances(g[:, :3, 3])[-1]
         t_pct = r_deg = None
-        note = (f"no segment of {LENGTHS_M[0]:.0f} m or more: the evaluated ground-truth path is "
+        note = (f"no segment of {min(lengths):g} m or more: the evaluated ground-truth path is "
                 f"{span:.1f} m long")
     return Evaluation(ate_m=ate, t_err_pct=t_pct, r_err_deg_per_100m=r_deg, rpe_trans_m=rpe_t,
                       rpe_rot_deg=rpe_r, segments=len(seg), frames=len(frames), align=align_mode,
-                      precision=precision, scale=scale, segment_note=note, per_segment=seg)
+                      precision=precision, scale=scale, segment_note=note, segment_lengths_m=lengths,
+                      per_segment=seg)

@@ -1,5 +1,6 @@
 # Shared helpers: config validation, sequence lists, paths (included first).
 import json
+import shlex
 import sys
 from pathlib import Path
 
@@ -91,14 +92,41 @@ def kitti_raw_training_stores(kind):
 
 
 # ---- test time: which sequences, which SOA settings
-def soa_settings():
-    """{adapt_id: options mapping} of the configured SOA settings."""
+LENGTHS = [100.0 * i for i in range(1, 9)]  # the KITTI devkit's segment lengths (m)
+RUNS = list(config.get("training", {}).get("runs", {}))
+SETTINGS = config.get("adaptation", {})
+TABLES = config.get("tables", {})
+
+
+def soa_id(options):
     from orbsfm.adapt.soa import SoaOptions
 
-    return {SoaOptions.from_mapping(v).adapt_id: v for v in config.get("adaptation", {}).values()}
+    return SoaOptions.from_mapping(options).adapt_id
+
+
+def table2_variants():
+    """[(options mapping, SoaOptions)] of Table II: the base setting updated by each variant."""
+    from orbsfm.adapt.soa import SoaOptions
+
+    t2 = TABLES.get("table2")
+    if not t2:
+        return []
+    out = []
+    for v in t2["variants"]:
+        merged = {**SETTINGS[t2["base"]], **v}
+        out.append((merged, SoaOptions.from_mapping(merged)))
+    return out
+
+
+def soa_settings():
+    """{adapt_id: options mapping} of the named SOA settings and Table II's variants."""
+    out = {soa_id(v): v for v in SETTINGS.values()}
+    out.update({o.adapt_id: m for m, o in table2_variants()})
+    return out
 
 
 ADAPT = soa_settings()
+ADAPT_OF = {name: soa_id(v) for name, v in SETTINGS.items()}  # setting name -> adapt_id
 
 
 def test_sequences():
@@ -117,18 +145,6 @@ def run_uses_orb(run):
     return RunOptions.from_mapping(json.loads(run_options(run))).uses_orb
 
 
-def metric_files():
-    """metrics/{run}/{adapt_id}/{dataset}/{sequence}.json for every run, setting and test sequence."""
-    if "training" not in config or RAW is None:
-        return []
-    return [
-        f"metrics/{run}/{adapt}/{dataset}/{seq}.json"
-        for run in config["training"]["runs"]
-        for adapt in ["none", *ADAPT]
-        for dataset, seq in test_sequences()
-    ]
-
-
 def test_orb_input(w):
     """The test sequence's ORB store, for runs whose PoseNet reads ORB."""
     return [f"orb/{ORB_ID}/{w.dataset}/{w.sequence}.zarr"] if run_uses_orb(w.run) else []
@@ -138,8 +154,109 @@ def test_orb_arg(w, input):
     return f"--orb {input.orb}" if input.orb else ""
 
 
-def ground_truth_file(w):
+def ground_truth_path(dataset, sequence):
     """The odometry download's poses/NN.txt (what the paper's evaluator reads), else a store's poses."""
-    if w.dataset == "kitti_odometry":
-        return f"{ODO['root']}/poses/{w.sequence}.txt"
-    return f"groundtruth/{w.dataset}/{w.sequence}.txt"
+    if dataset == "kitti_odometry":
+        return f"{ODO['root']}/poses/{sequence}.txt"
+    return f"groundtruth/{dataset}/{sequence}.txt"
+
+
+def ground_truth_file(w):
+    return ground_truth_path(w.dataset, w.sequence)
+
+
+# ---- tables: one cell = one method (or SOA variant) on one sequence
+def slug(label):
+    import re
+
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", label)
+
+
+def model_cell(run, adapt_id, dataset, sequence, **keys):
+    return dict(kind="model", run=run, adapt_id=adapt_id, dataset=dataset, sequence=sequence,
+                metrics=f"metrics/{run}/{adapt_id}/{dataset}/{sequence}.json",
+                prediction=f"predictions/{run}/{adapt_id}/{dataset}/{sequence}.txt",
+                ground_truth=ground_truth_path(dataset, sequence), store=f"prepared/{dataset}/{sequence}.zarr", **keys)
+
+
+def method_cells(methods, sequences, with_guess, **keys_of):
+    """Cells of `run/adaptation` methods (and the constant-velocity guess) on (dataset, sequence, keys)."""
+    from orbsfm.tables.build import method_label
+
+    cells = []
+    for m in methods:
+        run, adaptation = m.split("/")
+        adapt_id = "none" if adaptation == "none" else ADAPT_OF[adaptation]
+        for dataset, seq, keys in sequences:
+            cells.append(model_cell(run, adapt_id, dataset, seq, method=method_label(run, adaptation),
+                                    adaptation=adaptation, **keys))
+    if with_guess:
+        for dataset, seq, keys in sequences:
+            cells.append(model_cell("constant_velocity", "none", dataset, seq, method="constant velocity", **keys)
+                         | {"kind": "constant_velocity", "run": None, "adapt_id": None})
+    return cells
+
+
+def table_cells(name):
+    t = TABLES.get(name)
+    if not t or "training" not in config:
+        return []
+    if name == "table1":
+        seqs = [("kitti_odometry", s, {}) for s in (ODO["sequences"] if ODO else [])]
+        cells = method_cells(t["methods"], seqs, t.get("constant_velocity", False))
+        for label, folder in t.get("external", {}).items():
+            for dataset, s, keys in seqs:
+                cells.append(dict(kind="external", method=label, run=None, adapt_id=None, dataset=dataset,
+                                  sequence=s, metrics=f"metrics/external/{slug(label)}/{dataset}/{s}.json",
+                                  prediction=f"{folder}/{s}.txt", ground_truth=ground_truth_path(dataset, s),
+                                  store=f"prepared/{dataset}/{s}.zarr"))
+        return cells
+    if name == "table2":
+        return [model_cell(t["run"], o.adapt_id, "kitti_odometry", s, iterations=o.iterations,
+                           selective=o.selective, frames=o.snippet_length)
+                for _, o in table2_variants() for s in t["sequences"]]
+    seqs = [("vkitti2", f"Scene{sc}_{c}", {"scene": sc, "condition": c})
+            for sc in (VK2["scenes"] if VK2 else []) for c in VK2["conditions"]]
+    for sc, where in t.get("kitti", {}).items():
+        dataset, seq = where.split("/")
+        seqs.append((dataset, seq, {"scene": sc, "condition": "kitti"}))
+    return method_cells(t["methods"], seqs, t.get("constant_velocity", False))
+
+
+def table_spec(name):
+    return {"table": name, "cells": table_cells(name), "paper": TABLES.get("paper"),
+            "synthetic": SYN is not None,
+            "protocol": dict(config.get("evaluation", {"align": "7dof", "precision": "double"}))}
+
+
+def table_targets():
+    return [f"results/{name}.csv" for name in ("table1", "table2", "table3") if table_cells(name)]
+
+
+def metric_files():
+    """Every metric file a configured table reads."""
+    return sorted({c["metrics"] for name in ("table1", "table2", "table3") for c in table_cells(name)})
+
+
+EXTERNAL = {slug(label): folder for label, folder in TABLES.get("table1", {}).get("external", {}).items()}
+
+
+# ---- figures
+def trajectory_cells(dataset, sequence):
+    """The table1/table3 cells on one sequence: the methods its trajectory figure draws."""
+    return [c for name in ("table1", "table3") for c in table_cells(name)
+            if c["dataset"] == dataset and c["sequence"] == sequence]
+
+
+def trajectory_figures():
+    seqs = {(c["dataset"], c["sequence"]) for name in ("table1", "table3") for c in table_cells(name)}
+    return [f"results/figures/trajectories/{d}/{s}.png" for d, s in sorted(seqs)]
+
+
+FIG_ATT = config.get("figures", {}).get("attention")
+
+
+def attention_figures():
+    if not FIG_ATT or "training" not in config:
+        return []
+    return [f"results/figures/attention/{s}.png" for s in FIG_ATT["sequences"]]

@@ -1,7 +1,8 @@
 # predictions + ground truth -> metrics/{run}/{adapt_id}/{dataset}/{sequence}.json
 # (+ .segments.txt, the devkit's per-segment rows). Ground truth: the odometry
 # download's own poses/NN.txt (what the paper's evaluator reads); for vKITTI2,
-# the prepared store's poses written as a KITTI pose file.
+# the prepared store's poses written as a KITTI pose file. Prediction folders
+# named under tables.table1.external are evaluated by the same command.
 
 
 rule groundtruth:
@@ -11,7 +12,7 @@ rule groundtruth:
         store="prepared/{dataset}/{sequence}.zarr",
         src=sources("orbsfm.cli.inspect"),
     wildcard_constraints:
-        dataset="vkitti2",
+        dataset="vkitti2|kitti_raw",
     log:
         "logs/groundtruth/{dataset}/{sequence}.log",
     conda:
@@ -31,10 +32,36 @@ rule evaluate:
     params:
         align=config.get("evaluation", {}).get("align", "7dof"),
         precision=config.get("evaluation", {}).get("precision", "double"),
+        lengths=" ".join(f"{v:g}" for v in config.get("evaluation", {}).get("segment_lengths", LENGTHS)),
+    wildcard_constraints:
+        run="|".join([*RUNS, "constant_velocity"]),
     log:
         "logs/evaluate/{run}/{adapt_id}/{dataset}/{sequence}.log",
     conda:
         ENV
     shell:
         "orbsfm evaluate --gt {input.gt} --pred {input.pred} --align {params.align} "
-        "--precision {params.precision} --out {output.metrics} --segments {output.segments} > {log} 2>&1"
+        "--precision {params.precision} --lengths {params.lengths} --out {output.metrics} --segments {output.segments} > {log} 2>&1"
+
+
+rule evaluate_external:
+    output:
+        metrics="metrics/external/{label}/{dataset}/{sequence}.json",
+        segments="metrics/external/{label}/{dataset}/{sequence}.segments.txt",
+    input:
+        gt=ground_truth_file,
+        pred=lambda w: f"{EXTERNAL[w.label]}/{w.sequence}.txt",
+        src=sources("orbsfm.cli.evaluate"),
+    params:
+        align=config.get("evaluation", {}).get("align", "7dof"),
+        precision=config.get("evaluation", {}).get("precision", "double"),
+        lengths=" ".join(f"{v:g}" for v in config.get("evaluation", {}).get("segment_lengths", LENGTHS)),
+    wildcard_constraints:
+        label="|".join(EXTERNAL) or "no-external-configured",
+    log:
+        "logs/evaluate/external/{label}/{dataset}/{sequence}.log",
+    conda:
+        ENV
+    shell:
+        "orbsfm evaluate --gt {input.gt} --pred {input.pred} --align {params.align} "
+        "--precision {params.precision} --lengths {params.lengths} --out {output.metrics} --segments {output.segments} > {log} 2>&1"

@@ -1,7 +1,8 @@
 # models/{run} + test stores -> predictions/{run}/{adapt_id}/{dataset}/{sequence}.txt
 # (KITTI pose file) + .h5 (per-frame outputs; under SOA also every snippet's
 # losses and the selected pass) + .pt (adapted weights; the trained checkpoint
-# is only read). adapt_id "none" = plain inference.
+# is only read). adapt_id "none" = plain inference. The constant-velocity guess
+# (a straight line, the reference every method must beat) is predictions/constant_velocity/none/.
 
 
 rule infer:
@@ -16,7 +17,8 @@ rule infer:
     params:
         orb=test_orb_arg,
     wildcard_constraints:
-        dataset="kitti_odometry|vkitti2",
+        run="|".join(RUNS) or "no-run-configured",
+        dataset="kitti_odometry|vkitti2|kitti_raw",
     threads: 1
     resources:
         gpu=1,
@@ -43,8 +45,9 @@ rule adapt:
         orb=test_orb_arg,
         options=lambda w: json.dumps(ADAPT[w.adapt_id], sort_keys=True),
     wildcard_constraints:
+        run="|".join(RUNS) or "no-run-configured",
         adapt_id="|".join(ADAPT) or "no-soa-configured",
-        dataset="kitti_odometry|vkitti2",
+        dataset="kitti_odometry|vkitti2|kitti_raw",
     threads: 1
     resources:
         gpu=1,
@@ -56,3 +59,19 @@ rule adapt:
         "orbsfm -q adapt --checkpoint {input.checkpoint} --store {input.store} {params.orb} "
         "--options {params.options:q} --out {output.poses} --record {output.record} "
         "--adapted-checkpoint {output.weights} --threads {threads} > {log} 2>&1"
+
+
+rule constant_velocity:
+    output:
+        "predictions/constant_velocity/none/{dataset}/{sequence}.txt",
+    input:
+        store="prepared/{dataset}/{sequence}.zarr",
+        src=sources("orbsfm.cli.inspect"),
+    wildcard_constraints:
+        dataset="kitti_odometry|vkitti2|kitti_raw",
+    log:
+        "logs/infer/constant_velocity/{dataset}/{sequence}.log",
+    conda:
+        ENV
+    shell:
+        "orbsfm constant-velocity --store {input.store} --out {output} > {log} 2>&1"

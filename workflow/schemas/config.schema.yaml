@@ -36,6 +36,10 @@ $defs:
       num_workers: {type: integer, minimum: 0}
       amp: {type: boolean}
       pretrained: {type: [string, "null"], description: local torchvision ImageNet weights file}
+  method:
+    type: string
+    pattern: "^[A-Za-z0-9_-]+/[A-Za-z0-9_-]+$"
+    description: "run/adaptation: a training run and `none` or a setting named under `adaptation`"
   soa:
     type: object
     additionalProperties: false
@@ -197,7 +201,7 @@ properties:
       runs:
         type: object
         minProperties: 1
-        propertyNames: {pattern: "^[A-Za-z0-9_-]+$"}
+        propertyNames: {pattern: "^[A-Za-z0-9_-]+$", not: {enum: [constant_velocity, external]}}
         additionalProperties: {$ref: "#/$defs/run"}
 
   adaptation:
@@ -214,3 +218,77 @@ properties:
     properties:
       align: {enum: [none, scale, 6dof, 7dof], description: "alignment before the metrics (paper: 7dof)"}
       precision: {enum: [double, devkit], description: "double: kitti-odom-eval; devkit: the C++ devkit's floats"}
+      segment_lengths:
+        type: array
+        minItems: 1
+        items: {type: number, exclusiveMinimum: 0}
+        description: "segment lengths (m) of Trans. err. and Rot. err.; KITTI: 100 ... 800"
+
+  tables:
+    description: what results/table{1,2,3}.csv hold (DESIGN.md section 9)
+    type: object
+    additionalProperties: false
+    properties:
+      paper: {type: string, description: "the paper's own Tables I-III (config/paper_tables.yaml)"}
+      table1:
+        type: object
+        additionalProperties: false
+        required: [methods]
+        properties:
+          methods:
+            type: array
+            minItems: 1
+            items: {$ref: "#/$defs/method"}
+          constant_velocity: {type: boolean, description: "add the straight-line constant-velocity guess as a reference row"}
+          external:
+            type: object
+            description: "label -> folder of KITTI pose files NN.txt (e.g. another method's results), evaluated by the same code"
+            propertyNames: {pattern: "^[A-Za-z0-9_ ()+.-]+$"}
+            additionalProperties: {type: string}
+      table2:
+        type: object
+        additionalProperties: false
+        required: [run, base, sequences, variants]
+        properties:
+          run: {type: string, description: "the training run adapted (paper: attention)"}
+          base: {type: string, description: "the adaptation setting the variants modify"}
+          sequences: {type: array, minItems: 1, items: {$ref: "#/$defs/two_digits"}}
+          variants:
+            type: array
+            minItems: 1
+            items:
+              type: object
+              additionalProperties: false
+              properties:
+                iterations: {type: integer, minimum: 0}
+                selective: {type: boolean}
+                snippet_length: {type: integer, minimum: 2}
+      table3:
+        type: object
+        additionalProperties: false
+        required: [methods]
+        properties:
+          methods:
+            type: array
+            minItems: 1
+            items: {$ref: "#/$defs/method"}
+          constant_velocity: {type: boolean}
+          kitti:
+            type: object
+            description: "scene -> dataset/sequence of the real KITTI footage the scene clones (the K column); {} = no K column"
+            propertyNames: {$ref: "#/$defs/two_digits"}
+            additionalProperties: {type: string, pattern: "^(kitti_odometry|kitti_raw)/[A-Za-z0-9_]+$"}
+
+  figures:
+    type: object
+    additionalProperties: false
+    properties:
+      attention:
+        type: object
+        additionalProperties: false
+        required: [run, sequences, frames, intervals]
+        properties:
+          run: {type: string, description: "a run with the attention PoseNet"}
+          sequences: {type: array, items: {type: string, pattern: "^(kitti_odometry|vkitti2)/[A-Za-z0-9_]+$"}}
+          frames: {type: array, minItems: 1, items: {type: integer, minimum: 0}, description: "frames n of the overlays"}
+          intervals: {type: array, minItems: 1, items: {type: integer, minimum: 1}, description: "k - n of the frame-interval study"}

@@ -1,0 +1,94 @@
+"""``orbsfm table`` (a table's CSV, Markdown and provenance) and ``orbsfm audit``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+import yaml
+
+from orbsfm.errors import InputError
+from orbsfm.tables.build import build_table, to_markdown
+from orbsfm.tables.provenance import ProvenanceGraph, audit
+
+
+def provenance_path(table_csv: str | Path) -> Path:
+    p = Path(table_csv)
+    return p.with_name(p.name.removesuffix(".csv") + ".provenance.json")
+
+
+def _write_all(files: dict[Path, str]) -> None:
+    """Write every file to a temporary name first, then rename them all: no half-written table."""
+    tmps = {}
+    for path, text in files.items():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.tmp")
+        tmp.write_text(text)
+        tmps[tmp] = path
+    for tmp, path in tmps.items():
+        os.replace(tmp, path)
+
+
+def trace(spec: dict) -> ProvenanceGraph:
+    """The provenance graph of every cell of a table spec."""
+    graph = ProvenanceGraph()
+    for cell in spec["cells"]:
+        kind = cell.get("kind", "model")
+        if kind == "model":
+            pred = graph.prediction(cell["prediction"])
+        elif kind == "constant_velocity":
+            pred = graph.guess(cell["prediction"], cell["store"])
+        else:
+            pred = graph.external_prediction(cell["prediction"])
+        gt_from = cell["store"] if cell.get("dataset") != "kitti_odometry" else None
+        gt = graph.ground_truth(cell["ground_truth"], gt_from)
+        root = graph.metrics(cell["metrics"], pred, gt)
+        keys = ("method", "iterations", "selective", "frames", "sequence", "scene", "condition")
+        graph.add_row({k: cell[k] for k in keys if k in cell}, root)
+    return graph
+
+
+def run(args: argparse.Namespace) -> int:
+    return _audit(args) if args.command == "audit" else _table(args)
+
+
+def _table(args: argparse.Namespace) -> int:
+    spec = json.loads(args.spec)
+    table = build_table(spec)
+    paper = yaml.safe_load(Path(spec["paper"]).read_text()) if spec.get("paper") else None
+    md = to_markdown(table, paper, bool(spec.get("synthetic")))
+    out = Path(args.out)
+    md_path = out.with_suffix(".md")
+    csv_text = table.to_csv()
+    _write_all({out: csv_text, md_path: md + "\n"})
+    graph = trace(spec)
+    _write_all({provenance_path(out): json.dumps(graph.to_dict({"csv": str(out), "md": str(md_path)}), indent=1) + "\n"})
+    print(md)
+    return 0
+
+
+def _audit(args: argparse.Namespace) -> int:
+    prov = provenance_path(args.table)
+    if not prov.is_file():
+        raise InputError(prov, f"no provenance file for {args.table} (build the table with the workflow first)")
+    data = json.loads(prov.read_text())
+    res = audit(data)
+    if not args.quiet_tree:
+        print("\n".join(res.lines))
+    code = data.get("code", {})
+    print(f"built by orbsfm {code.get('orbsfm')} at {code.get('git_commit')}{' (dirty)' if code.get('dirty') else ''}; "
+          f"{len(res.checks)} links, {len({c.path for c in res.checks})} artifacts re-hashed")
+    for path, status in res.tables.items():
+        if status != "ok":
+            print(f"audit FAILED: {path} is {status} since the provenance was written", file=sys.stderr)
+            return 1
+    bad = res.first_mismatch
+    if bad is not None:
+        print(f"audit FAILED: {bad.kind} {bad.path} is {bad.status} (its content no longer matches the hash "
+              "recorded when the table was built)", file=sys.stderr)
+        return 1
+    print("audit passed: every artifact matches its recorded hash")
+    return 0

@@ -1,0 +1,1 @@
+"""Tables I-III from metric files, their provenance chains, and the audit."""

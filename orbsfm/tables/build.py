@@ -1,0 +1,260 @@
+"""Tables I-III: tidy CSV rows from metric files, a Markdown table in the paper's layout.
+
+A table is described by a spec (built by the workflow from the config): its
+name and a list of cells, each one method (or SOA variant) on one sequence,
+naming the metric file and the prediction and ground truth it came from.
+The three tables differ only in which fields name a row and a column:
+
+    table1  row (method,)                         column (sequence,)
+    table2  row (iterations, selective, frames)   column (sequence,)
+    table3  row (method,)                         column (scene, condition)
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import yaml
+
+from orbsfm.errors import InputError
+
+METRICS = ("ate_m", "t_err_pct", "r_err_deg_per_100m")
+METRIC_NAMES = {"ate_m": "ATE (m)", "t_err_pct": "Trans. err. (%)", "r_err_deg_per_100m": "Rot. err. (deg/100m)"}
+LAYOUT = {
+    "table1": (("method",), ("sequence",)),
+    "table2": (("iterations", "selective", "frames"), ("sequence",)),
+    "table3": (("method",), ("scene", "condition")),
+}
+PROTOCOL = ("run", "adapt_id", "align", "precision", "segment_lengths_m", "frames_evaluated", "seed", "code_version")
+CONDITION_LETTERS = {"kitti": "K", "clone": "C", "fog": "F", "morning": "M"}
+REFERENCE_METHODS = {"constant velocity"}  # shown, never bold: the guess every method must beat
+
+
+@dataclass
+class Table:
+    """The rows of one table (dicts with the CSV's columns) and what they were read from."""
+
+    name: str
+    rows: list[dict[str, Any]]
+    row_keys: tuple[str, ...]
+    col_keys: tuple[str, ...]
+    protocol: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def columns(self) -> list[str]:
+        return [*self.row_keys, *self.col_keys, *METRICS, *PROTOCOL]
+
+    def to_csv(self) -> str:
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=self.columns, lineterminator="\n")
+        w.writeheader()
+        for r in self.rows:
+            w.writerow({k: _csv_value(r.get(k)) for k in self.columns})
+        return buf.getvalue()
+
+    def cell(self, row: tuple, col: tuple, metric: str) -> float | None:
+        for r in self.rows:
+            if tuple(r[k] for k in self.row_keys) == row and tuple(r[k] for k in self.col_keys) == col:
+                return r[metric]
+        return None
+
+    @property
+    def row_ids(self) -> list[tuple]:
+        return list(dict.fromkeys(tuple(r[k] for k in self.row_keys) for r in self.rows))
+
+    @property
+    def col_ids(self) -> list[tuple]:
+        return list(dict.fromkeys(tuple(r[k] for k in self.col_keys) for r in self.rows))
+
+
+def _csv_value(v: Any) -> Any:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return ""
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    return v
+
+
+def _read_json(path: str) -> dict[str, Any]:
+    try:
+        return json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise InputError(path, "missing metric file") from None
+    except json.JSONDecodeError as e:
+        raise InputError(path, f"not JSON: {e}") from None
+
+
+def _model_facts(cell: Mapping[str, Any]) -> dict[str, Any]:
+    """Seed (training config) and code version (the prediction's record) of a trained run's cell."""
+    facts: dict[str, Any] = {"seed": None, "code_version": None}
+    if cell.get("kind", "model") != "model":
+        return facts
+    config = None  # the training config beside the checkpoint the record names
+    record = Path(cell["prediction"]).with_suffix(".h5")
+    if record.is_file():
+        import h5py
+
+        with h5py.File(record, "r") as f:
+            ckpt = f.attrs.get("checkpoint")
+            prov = json.loads(f.attrs.get("provenance", "{}"))
+        facts["code_version"] = prov.get("git_commit")
+        config = Path(str(ckpt)).parent / "config.yaml" if ckpt is not None else None
+    if config is not None and config.is_file():
+        facts["seed"] = (yaml.safe_load(config.read_text()).get("options") or {}).get("seed")
+    return facts
+
+
+def build_table(spec: Mapping[str, Any]) -> Table:
+    """Read every cell's metric file into the table's rows."""
+    name = spec["table"]
+    if name not in LAYOUT:
+        raise ValueError(f"unknown table {name!r}; expected one of {sorted(LAYOUT)}")
+    row_keys, col_keys = LAYOUT[name]
+    rows = []
+    for cell in spec["cells"]:
+        m = _read_json(cell["metrics"])
+        missing = [k for k in METRICS if k not in m]
+        if missing:
+            raise InputError(cell["metrics"], f"no {', '.join(missing)} (not written by orbsfm evaluate?)")
+        row = {k: cell[k] for k in (*row_keys, *col_keys)}
+        row.update({k: m[k] for k in METRICS})
+        row.update(run=cell.get("run"), adapt_id=cell.get("adapt_id"), align=m.get("align"),
+                   precision=m.get("precision"), frames_evaluated=m.get("frames"),
+                   segment_lengths_m=" ".join(f"{v:g}" for v in m.get("segment_lengths_m", [])) or None,
+                   **_model_facts(cell))
+        rows.append(row)
+    return Table(name, rows, row_keys, col_keys, dict(spec.get("protocol", {})))
+
+
+# ---- the paper's values
+def paper_table(name: str, paper: Mapping[str, Any]) -> dict[tuple, dict[tuple, dict[str, float]]]:
+    """{row id: {column id: {metric: value}}} of the paper's table (config/paper_tables.yaml)."""
+    out: dict[tuple, dict[tuple, dict[str, float]]] = {}
+    for entry in paper.get(name, []):
+        if name == "table2":
+            rid: tuple = (entry["iterations"], entry["selective"], entry["frames"])
+        else:
+            rid = (entry["method"],)
+        cols = out.setdefault(rid, {})
+        for metric in METRICS:
+            for key, v in entry[metric].items():
+                if isinstance(v, Mapping):  # table3: scene -> condition -> value
+                    for cond, x in v.items():
+                        cols.setdefault((key, cond), {})[metric] = x
+                else:
+                    cols.setdefault((key,), {})[metric] = v
+    return out
+
+
+def paper_counterparts(name: str, paper: Mapping[str, Any]) -> dict[str, str]:
+    """{our method label: the paper's method name} from the paper rows' ``ours:`` (run/adaptation)."""
+    out = {}
+    for entry in paper.get(name, []):
+        ours = entry.get("ours")
+        if ours:
+            run, adaptation = ours.split("/")
+            out[method_label(run, adaptation)] = entry["method"]
+    return out
+
+
+def method_label(run: str, adaptation: str) -> str:
+    """``attention`` without SOA, ``attention+soa`` with the setting named ``soa``."""
+    return run if adaptation in ("none", None) else f"{run}+{adaptation}"
+
+
+# ---- Markdown in the paper's layout
+def _fmt(v: float | None, digits: int = 3) -> str:
+    return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
+
+
+def _col_header(name: str, col: tuple) -> str:
+    if name == "table3":
+        return f"{col[0]} {CONDITION_LETTERS.get(col[1], col[1])}"
+    return str(col[0])
+
+
+def _row_header(name: str, row: tuple) -> list[str]:
+    if name == "table2":
+        return [str(row[0]), "yes" if row[1] else "no", str(row[2])]
+    return [str(row[0])]
+
+
+def _grid(name: str, row_ids: Sequence[tuple], col_ids: Sequence[tuple], value, bold: bool, digits: int = 3) -> str:
+    heads = ["Iterations", "Selective", "Frames"] if name == "table2" else ["Method"]
+    lines = ["| " + " | ".join([*heads, "Metric", *(_col_header(name, c) for c in col_ids)]) + " |",
+             "|" + "---|" * (len(heads) + 1 + len(col_ids))]
+    best: dict[tuple, float] = {}
+    if bold:
+        for metric in METRICS:
+            for c in col_ids:
+                vals = [value(r, c, metric) for r in row_ids if r[0] not in REFERENCE_METHODS]
+                vals = [v for v in vals if v is not None and not math.isnan(v)]
+                if vals:
+                    best[(metric, c)] = min(vals)
+    for r in row_ids:
+        for i, metric in enumerate(METRICS):
+            cells = []
+            for c in col_ids:
+                v = value(r, c, metric)
+                text = _fmt(v, digits) if not isinstance(v, str) else v
+                if bold and r[0] not in REFERENCE_METHODS and v is not None and best.get((metric, c)) == v:
+                    text = f"**{text}**"
+                cells.append(text)
+            head = _row_header(name, r) if i == 0 else [""] * len(heads)
+            lines.append("| " + " | ".join([*head, METRIC_NAMES[metric], *cells]) + " |")
+    return "\n".join(lines)
+
+
+TITLES = {"table1": "Table I: KITTI odometry", "table2": "Table II: SOA ablation",
+          "table3": "Table III: generalisation to vKITTI2"}
+
+
+def to_markdown(table: Table, paper: Mapping[str, Any] | None, synthetic: bool) -> str:
+    """The table in the paper's layout (best in bold), the paper's values, and ours minus the paper's."""
+    name = table.name
+    rows, cols = table.row_ids, table.col_ids
+    proto = table.rows[0] if table.rows else {}
+    out = [f"# {TITLES[name]} (orbsfm)", "",
+           f"Protocol: alignment {proto.get('align')}, {proto.get('precision')} precision, "
+           f"segments of {proto.get('segment_lengths_m')} m; "
+           "ATE in m, Trans. err. in %, Rot. err. in deg/100m; best of each column in bold "
+           "(the constant-velocity guess is a reference, never bold). "
+           "Per-row frames, seed and code version are in the CSV; "
+           f"the provenance of every row is in `{name}.provenance.json` (`orbsfm audit`).", ""]
+    if synthetic:
+        out += ["> **Synthetic data** (the embedded default world): sequences share only their names "
+                "with the paper's, so the paper's values below are for reading beside, and their "
+                "difference is not a comparison.", ""]
+    out += [_grid(name, rows, cols, lambda r, c, m: table.cell(r, c, m), bold=True), ""]
+    if paper:
+        ptab = paper_table(name, paper)
+        if ptab:
+            pcols = list(dict.fromkeys(c for v in ptab.values() for c in v))
+            out += ["## The paper's values", "",
+                    _grid(name, list(ptab), pcols, lambda r, c, m: ptab[r].get(c, {}).get(m), bold=True, digits=2), ""]
+            if name == "table2":
+                pairs = [(r, r) for r in rows if r in ptab]
+            else:
+                names = paper_counterparts(name, paper)
+                pairs = [(r, (names[r[0]],)) for r in rows if r[0] in names and (names[r[0]],) in ptab]
+            common = [c for c in cols if any(c in ptab[p] for _, p in pairs)]
+            if pairs and common:
+                def diff(r, c, m, lookup=dict(pairs)):
+                    ours, theirs = table.cell(r, c, m), ptab[lookup[r]].get(c, {}).get(m)
+                    if ours is None or theirs is None:
+                        return "n/a"
+                    return f"{ours - theirs:+.2f}"
+
+                label = "" if name == "table2" else " (ours -> the paper's row: " + ", ".join(
+                    f"{r[0]} -> {p[0]}" for r, p in pairs) + ")"
+                out += ["## Ours minus the paper's" + label, "",
+                        _grid(name, [r for r, _ in pairs], common, diff, bold=False), ""]
+            else:
+                out += ["## Ours minus the paper's", "", "No cell of this table has a counterpart in the paper's.", ""]
+    return "\n".join(out)
