@@ -129,3 +129,24 @@ def test_overfitting_one_snippet_cuts_the_photometric_loss_by_half(tiny_sets, tm
     with torch.no_grad():
         after = float(t.compute_losses(t.process_batch(batch, None))["photometric"])
     assert after < 0.5 * before, (before, after)
+
+
+def test_work_state_is_kept_only_for_the_same_options_and_stores(tmp_path, caplog):
+    from orbsfm.cli.train import _fresh_work_state, fingerprint
+
+    store = tmp_path / "s.zarr"
+    store.mkdir()
+    (store / "zarr.json").write_text('{"attributes": {"created_utc": "1"}}')
+    manifest = tmp_path / "manifest.json"
+    manifest.write_text("{}")
+    key = fingerprint({"lr": 1e-4}, manifest, [store])
+    assert fingerprint({"lr": 1e-4}, manifest, [store]) == key
+    assert fingerprint({"lr": 2e-4}, manifest, [store]) != key
+    work = tmp_path / "train"
+    _fresh_work_state(work, key)
+    (work / "checkpoint_latest.pt").write_bytes(b"x")
+    _fresh_work_state(work, key)  # a killed job restarted on the same inputs: resume
+    assert (work / "checkpoint_latest.pt").is_file()
+    (store / "zarr.json").write_text('{"attributes": {"created_utc": "2"}}')  # the store was re-prepared
+    _fresh_work_state(work, fingerprint({"lr": 1e-4}, manifest, [store]))
+    assert not (work / "checkpoint_latest.pt").exists() and "starting afresh" in caplog.text

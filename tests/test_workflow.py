@@ -45,6 +45,17 @@ TINY["training"] = {
     "runs": {"baseline": {"posenet": "baseline"}, "attention": {"posenet": "attention"}},
 }
 TINY["adaptation"] = {"soa": {"iterations": 1}}  # one step between two looks: the cheapest real SOA
+TINY["tables"] = {
+    "paper": "config/paper_tables.yaml",
+    "table1": {"methods": ["baseline/none", "baseline/soa", "attention/none", "attention/soa"],
+               "constant_velocity": True},
+    # the first variant is `soa` itself (no new job); the second turns selection off
+    "table2": {"run": "attention", "base": "soa", "sequences": ["00"],
+               "variants": [{"selective": True}, {"selective": False}]},
+    "table3": {"methods": ["baseline/none", "attention/none", "attention/soa"], "constant_velocity": True},
+}
+TINY["figures"] = {"attention": {"run": "attention", "sequences": ["kitti_odometry/00"], "frames": [0, 2],
+                                 "intervals": [1, 3]}}
 ORB_ID = orb_id(OrbParams.from_mapping(TINY["orb"]))
 
 
@@ -227,3 +238,106 @@ def test_every_run_predicts_and_evaluates_every_test_sequence(workdir):
     # the odometry ground truth is the download's own poses file
     log = (workdir / "logs" / "evaluate" / "baseline" / "none" / "kitti_odometry" / "00.log").read_text()
     assert "kitti_odometry/poses/00.txt" in log
+
+
+def _table(workdir: Path, name: str) -> list[dict]:
+    import csv
+
+    return list(csv.DictReader((workdir / "results" / f"{name}.csv").read_text().splitlines()))
+
+
+def test_tables_hold_every_method_and_sequence_with_its_metrics(workdir):
+    from orbsfm.adapt.soa import SoaOptions
+
+    t1 = _table(workdir, "table1")
+    assert [r["method"] for r in t1] == ["baseline", "baseline+soa", "attention", "attention+soa", "constant velocity"]
+    soa = SoaOptions(iterations=1).adapt_id
+    for r in t1:
+        run, adapt = (r["run"], r["adapt_id"]) if r["run"] else ("constant_velocity", "none")
+        m = json.loads((workdir / "metrics" / run / adapt / "kitti_odometry" / "00.json").read_text())
+        assert float(r["ate_m"]) == m["ate_m"] and r["frames_evaluated"] == "5"
+    assert t1[1]["adapt_id"] == soa and t1[0]["seed"] == "0" and t1[0]["code_version"]
+    t2 = _table(workdir, "table2")
+    assert [(r["iterations"], r["selective"], r["frames"]) for r in t2] == [("1", "yes", "3"), ("1", "no", "3")]
+    assert t2[0]["adapt_id"] == soa and t2[1]["adapt_id"] == SoaOptions(iterations=1, selective=False).adapt_id
+    t3 = _table(workdir, "table3")
+    assert {(r["method"], r["scene"], r["condition"]) for r in t3} == {
+        (m, "01", c) for m in ("baseline", "attention", "attention+soa", "constant velocity") for c in ("clone", "fog")}
+    md = (workdir / "results" / "table3.md").read_text()
+    assert "| Method | Metric | 01 C | 01 F |" in md and "Synthetic data" in md
+
+
+def test_figures_are_drawn_for_every_table_sequence(workdir):
+    figs = sorted(p.relative_to(workdir / "results" / "figures").as_posix()
+                  for p in (workdir / "results" / "figures").rglob("*.png"))
+    assert figs == ["attention/kitti_odometry/00.png", "trajectories/kitti_odometry/00.png",
+                    "trajectories/vkitti2/Scene01_clone.png", "trajectories/vkitti2/Scene01_fog.png"]
+    log = (workdir / "logs" / "figures" / "trajectories" / "kitti_odometry" / "00.log").read_text()
+    ates = json.loads(log.strip().splitlines()[-1])["ate_m"]
+    m = json.loads((workdir / "metrics" / "baseline" / "none" / "kitti_odometry" / "00.json").read_text())
+    assert ates["baseline"] == pytest.approx(m["ate_m"], abs=1e-9)  # the figure shows what the table measures
+
+
+def _audit(workdir: Path, table: str = "results/table1.csv") -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "orbsfm.cli.main", "audit", table], cwd=workdir,
+                          capture_output=True, text=True)
+
+
+def _tamper(path: Path):
+    """Flip one byte of a file (even a protected one); return an undo that restores bytes, mode and time."""
+    st, data = path.stat(), path.read_bytes()
+    path.chmod(st.st_mode | 0o200)
+    path.write_bytes(data[:-1] + bytes([data[-1] ^ 1]))
+
+    def undo():
+        path.write_bytes(data)
+        path.chmod(st.st_mode)
+        os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    return undo
+
+
+def test_audit_passes_on_the_build_and_names_a_tampered_artifact(workdir):
+    from orbsfm.adapt.soa import SoaOptions
+
+    res = _audit(workdir)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr
+    out = res.stdout
+    # the chain reaches from the metrics down to the raw rendered frames, with the ORB cache id
+    for kind in ("metrics:", "prediction:", "adapted_checkpoint:", "checkpoint:", "training_config:",
+                 f"orb_cache: orb/{ORB_ID}/kitti_raw", "prepared_store: prepared/kitti_raw", "raw: data/synthetic"):
+        assert kind in out, kind
+    prov = json.loads((workdir / "results" / "table1.provenance.json").read_text())
+    assert prov["code"]["git_commit"] is None or len(prov["code"]["git_commit"]) == 40
+    assert prov["libraries"]["torch"] == "2.14.1" and len(prov["rows"]) == 5
+    soa = SoaOptions(iterations=1).adapt_id
+    for rel in (f"predictions/attention/{soa}/kitti_odometry/00.txt", "models/baseline/checkpoint_best.pt"):
+        undo = _tamper(workdir / rel)
+        try:
+            res = _audit(workdir)
+        finally:
+            undo()
+        assert res.returncode == 1
+        assert f"{rel} is changed" in res.stderr, res.stderr
+    assert _audit(workdir).returncode == 0
+    assert planned(workdir) == {}  # restored: nothing to rebuild
+
+
+def test_an_soa_knob_reruns_adaptation_evaluation_tables_and_figures_only(workdir):
+    jobs = planned(workdir, {("adaptation", "soa", "lr"): 2e-4})
+    # soa: 2 runs x odometry 00 (table1) + attention on both vKITTI2 conditions (table3)
+    # + the table2 variant without selection (it inherits the base's lr)
+    assert jobs == {"adapt": 5, "evaluate": 5, "table": 3, "plot_trajectories": 3}
+
+
+def test_a_training_knob_of_one_run_reruns_that_run_and_what_follows(workdir):
+    jobs = planned(workdir, {("training", "runs", "baseline"): {"posenet": "baseline", "lr": 2e-4}})
+    assert jobs == {"train": 1, "infer": 3, "adapt": 1, "evaluate": 4, "table": 2, "plot_trajectories": 3}
+
+
+def test_report_holds_the_tables_and_figures_with_their_captions(workdir):
+    res = snakemake(workdir, "--report", "results/report.html")
+    assert res.returncode == 0, res.stderr[-2000:]
+    html = (workdir / "results" / "report.html").read_text(errors="replace")
+    for name in ("table1.csv", "table2.csv", "table3.csv", "Scene01_fog.png", "Trajectories", "Attention"):
+        assert name in html, name
+    assert "aligned to the ground truth as the metrics are" in html  # the trajectory caption

@@ -1,0 +1,183 @@
+"""Tables, provenance and audit, figures: exact answers on hand-made inputs."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import REPO
+from orbsfm.cli.main import main
+from orbsfm.tables.build import build_table, paper_table, to_markdown
+from orbsfm.tables.hashing import content_hash
+from orbsfm.tables.provenance import ProvenanceGraph, audit
+
+PAPER = yaml.safe_load((REPO / "config" / "paper_tables.yaml").read_text())
+
+
+# ---- hashing
+def test_folder_hash_covers_names_and_bytes_not_times(tmp_path):
+    d = tmp_path / "store.zarr"
+    (d / "c").mkdir(parents=True)
+    (d / "zarr.json").write_text("{}")
+    (d / "c" / "0").write_bytes(b"\x00\x01")
+    h = content_hash(d)
+    assert h.startswith("sha256:") and len(h) == 7 + 64
+    os.utime(d / "c" / "0", (1, 1))
+    assert content_hash(d) == h  # modification times are not content
+    (d / "c" / "0").write_bytes(b"\x00\x02")
+    assert content_hash(d) != h
+    (d / "c" / "0").write_bytes(b"\x00\x01")
+    assert content_hash(d) == h
+    (d / "c" / "0").rename(d / "c" / "1")
+    assert content_hash(d) != h  # a renamed chunk is a different store
+    with pytest.raises(FileNotFoundError, match="no such file"):
+        content_hash(tmp_path / "nothing")
+
+
+def test_file_hash_is_sha256_of_the_bytes(tmp_path):
+    import hashlib
+
+    f = tmp_path / "x.txt"
+    f.write_bytes(b"orbsfm")
+    assert content_hash(f) == "sha256:" + hashlib.sha256(b"orbsfm").hexdigest()
+
+
+# ---- tables
+def _metrics(path: Path, ate: float, t: float | None, r: float | None) -> str:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"ate_m": ate, "t_err_pct": t, "r_err_deg_per_100m": r, "frames": 100,
+                                "align": "7dof", "precision": "double", "segment_lengths_m": [100.0, 200.0]}))
+    return str(path)
+
+
+def _table1_spec(tmp_path: Path) -> dict:
+    cells = []
+    values = {("baseline", "00"): (40.0, 6.0, 2.0), ("baseline", "01"): (30.0, None, None),
+              ("attention+soa", "00"): (20.0, 7.0, 1.0), ("attention+soa", "01"): (35.0, 3.0, 4.0),
+              ("constant velocity", "00"): (10.0, 1.0, 0.5), ("constant velocity", "01"): (50.0, 9.0, 9.0)}
+    for (method, seq), v in values.items():
+        cells.append({"kind": "external", "method": method, "sequence": seq, "dataset": "kitti_odometry",
+                      "metrics": _metrics(tmp_path / method / f"{seq}.json", *v)})
+    return {"table": "table1", "cells": cells}
+
+
+def test_table1_rows_hold_every_metric_and_the_protocol(tmp_path):
+    t = build_table(_table1_spec(tmp_path))
+    rows = list(csv.DictReader(t.to_csv().splitlines()))
+    assert [(r["method"], r["sequence"]) for r in rows][:2] == [("baseline", "00"), ("baseline", "01")]
+    assert rows[0]["ate_m"] == "40.0" and rows[0]["t_err_pct"] == "6.0" and rows[1]["t_err_pct"] == ""
+    assert rows[0]["align"] == "7dof" and rows[0]["frames_evaluated"] == "100"
+    assert rows[0]["segment_lengths_m"] == "100 200"
+    assert list(rows[0])[:5] == ["method", "sequence", "ate_m", "t_err_pct", "r_err_deg_per_100m"]
+
+
+def test_markdown_bolds_the_best_method_and_subtracts_the_paper(tmp_path):
+    t = build_table(_table1_spec(tmp_path))
+    t.rows = [r | {"method": {"baseline": "baseline", "attention+soa": "attention+soa"}.get(r["method"], r["method"])}
+              for r in t.rows]
+    md = to_markdown(t, PAPER, synthetic=False)
+    ours = md.split("## The paper's values")[0]
+    # 00 ATE: attention+soa 20.0 beats baseline 40.0; the guess (10.0) is a reference and never bold
+    assert "| attention+soa | ATE (m) | **20.000** | 35.000 |" in ours
+    assert "| baseline | ATE (m) | 40.000 | **30.000** |" in ours
+    assert "| constant velocity | ATE (m) | 10.000 | 50.000 |" in ours
+    diff = md.split("## Ours minus the paper's")[1]
+    # baseline -> SC-SfMLearner (00: 108.77, 6 - 12.39 = -6.39); attention+soa -> Ours (attention, with SOA)
+    assert "| baseline | ATE (m) | -68.77 | -519.41 |" in diff
+    assert "|  | Trans. err. (%) | -6.39 | n/a |" in diff
+    assert "| attention+soa | ATE (m) | -14.63 | +17.91 |" in diff
+    assert "Synthetic data" not in md
+    assert "Synthetic data" in to_markdown(t, PAPER, synthetic=True)
+
+
+def test_paper_tables_parse_into_cells():
+    t1, t2, t3 = (paper_table(n, PAPER) for n in ("table1", "table2", "table3"))
+    assert t1[("Ours (attention, with SOA)",)][("07",)] == {"ate_m": 3.52, "t_err_pct": 2.39, "r_err_deg_per_100m": 2.24}
+    assert t2[(2, False, 3)][("09",)]["ate_m"] == 16.01
+    assert t3[("Ours",)][("01", "fog")]["ate_m"] == 1.18 and len(t3[("Ours",)]) == 8
+
+
+def test_table_refuses_a_metric_file_without_metrics(tmp_path):
+    from orbsfm.errors import InputError
+
+    bad = tmp_path / "m.json"
+    bad.write_text(json.dumps({"ate_m": 1.0}))
+    with pytest.raises(InputError, match="m.json.*no t_err_pct"):
+        build_table({"table": "table1", "cells": [{"method": "x", "sequence": "00", "metrics": str(bad)}]})
+
+
+# ---- provenance and audit on a hand-made chain
+def test_audit_passes_untouched_and_names_the_first_changed_artifact(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for name, text in (("raw.txt", "raw"), ("gt.txt", "gt"), ("pred.txt", "pred"), ("m.json", "{}"),
+                       ("table.csv", "a,b\n")):
+        Path(name).write_text(text)
+    g = ProvenanceGraph()
+    raw = g.raw("raw.txt")
+    pred = g._add("pred.txt", "prediction", [raw])
+    root = g.metrics("m.json", pred, g.ground_truth("gt.txt"))
+    g.add_row({"method": "x", "sequence": "00"}, root)
+    g.add_row({"method": "y", "sequence": "00"}, root)  # shared chain: hashed once, printed once
+    data = g.to_dict({"csv": "table.csv"})
+    assert set(data["artifacts"]) == {"raw.txt", "gt.txt", "pred.txt", "m.json"}
+    res = audit(data)
+    assert res.ok and sum("(as above)" in line for line in res.lines) == 1
+    Path("raw.txt").write_text("tampered")
+    res = audit(data)
+    assert not res.ok and (res.first_mismatch.path, res.first_mismatch.status) == ("raw.txt", "changed")
+    Path("raw.txt").unlink()
+    assert audit(data).first_mismatch.status == "missing"
+    # the command line: exit 1, the artifact named on stderr
+    Path("table.provenance.json").write_text(json.dumps(data))
+    assert main(["audit", "table.csv"]) == 1
+    assert "raw.txt is missing" in capsys.readouterr().err
+    Path("raw.txt").write_text("raw")
+    assert main(["audit", "table.csv"]) == 0
+    Path("table.csv").write_text("a,b\n1,2\n")
+    assert main(["audit", "table.csv"]) == 1
+    assert "table.csv is changed" in capsys.readouterr().err
+
+
+def test_audit_without_provenance_names_the_missing_file(tmp_path, capsys):
+    assert main(["audit", str(tmp_path / "table1.csv")]) == 2
+    assert "table1.provenance.json" in capsys.readouterr().err
+
+
+# ---- figures
+def test_trajectory_figure_reports_the_ate_of_the_metrics(tmp_path):
+    from orbsfm.core.trajectory import ate, constant_velocity
+    from orbsfm.figures.trajectories import plot_trajectories
+
+    n = 30
+    gt = np.tile(np.eye(4), (n, 1, 1))
+    yaw = np.linspace(0, np.pi / 2, n)
+    gt[:, 0, 3], gt[:, 2, 3] = 10 * (1 - np.cos(yaw)), 10 * np.sin(yaw)
+    gt[:, 0, 0] = gt[:, 2, 2] = np.cos(yaw)
+    gt[:, 0, 2], gt[:, 2, 0] = np.sin(yaw), -np.sin(yaw)
+    guess = constant_velocity(n)
+    scaled = gt.copy()
+    scaled[:, :3, 3] *= 2
+    ates = plot_trajectories(gt, {"constant velocity": guess, "truth x2": scaled}, tmp_path / "t.png")
+    assert ates["constant velocity"] == pytest.approx(ate(guess, gt, "7dof"), abs=1e-12) and ates["constant velocity"] > 0.5
+    assert ates["truth x2"] == pytest.approx(0.0, abs=1e-9)  # a scaled copy aligns exactly under 7-DoF
+    assert (tmp_path / "t.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_attention_map_puts_the_weight_where_the_key_is():
+    import torch
+
+    from orbsfm.figures.attention import attention_map
+
+    w = torch.full((1, 8, 8, 8), 1 / 8)  # 8 heads, 8 ORB queries, 2x4 keys
+    w[:, :, :, 7] += 1.0  # the bottom-right key
+    m = attention_map(w, (2, 4), (64, 128))
+    assert m.shape == (1, 64, 128) and float(m.min()) == 0.0 and float(m.max()) == pytest.approx(1.0)
+    assert m[0, 48:, 96:].mean() > 0.6 and m[0, :16, :32].mean() < 0.01
+    with pytest.raises(ValueError, match="do not make a 3x3 grid"):
+        attention_map(w, (3, 3), (64, 128))
