@@ -104,9 +104,10 @@ adaptation:
 evaluation:
   align: 7dof                     # the paper's protocol (kitti-odom-eval --align 7dof)
   precision: double               # double (kitti-odom-eval) | devkit (the C++ devkit's float32)
-  # The synthetic routes are 50-100 m long, too short for KITTI's 100..800 m
-  # segments: Trans. and Rot. err. use 10..50 m here (recorded in every metric file).
-  segment_lengths: [10, 20, 30, 40, 50]
+  # The synthetic test routes are 20-30 m long (100 frames with a stop), too short
+  # for KITTI's 100..800 m segments: Trans. and Rot. err. use 5..20 m here
+  # (recorded in every metric file and table row).
+  segment_lengths: [5, 10, 15, 20]
 
 # results/table{1,2,3}.csv (+ .md in the paper's layout, + .provenance.json).
 # A method is run/adaptation: a training run, and `none` or a setting above.

@@ -43,6 +43,6 @@ def _attention(args: argparse.Namespace) -> int:
     if opt.posenet != "attention":
         raise InputError(args.checkpoint, f"PoseNet is {opt.posenet!r}; attention figures need 'attention'")
     found = plot_attention(pose_net, args.store, args.orb, args.frames, args.intervals, args.out,
-                           title=args.title, densify_options=opt.densify)
+                           title=args.title, densify_options=opt.densify.__dict__)
     print(json.dumps({"figure": args.out, **found}))
     return 0

@@ -89,9 +89,13 @@ def plot_attention(pose_net: torch.nn.Module, store: str | Path, orb: str | Path
             frame, amap, grid = pair_attention(pose_net, store, orb, n, k, densify_options)
             ax.imshow(frame)
             ax.imshow(amap, cmap="jet", alpha=0.45, vmin=0, vmax=1)
-            ax.set_title(f"frames {n} and {n + k}", fontsize=8)
+            ax.set_title(f"frames {n} and {n + k} (weights {grid.min():.3f}-{grid.max():.3f})", fontsize=7)
             found[kind].append([n, n + k, grid.round(6).tolist()])
-    fig.suptitle(title or "attention (mean over heads and ORB queries)", fontsize=9)
+    axes[0][0].text(-0.06, 0.5, "n, n+1", transform=axes[0][0].transAxes, rotation=90, va="center", ha="right", fontsize=8)
+    axes[1][0].text(-0.06, 0.5, f"{frames[0]}, {frames[0]}+k", transform=axes[1][0].transAxes, rotation=90,
+                    va="center", ha="right", fontsize=8)
+    fig.suptitle((title + ": " if title else "") + "attention over RGB keys, mean of heads and ORB queries "
+                 "(each map scaled to its own range)", fontsize=9)
     save_figure(fig, out)
     plt.close(fig)
     return found
