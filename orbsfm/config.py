@@ -105,7 +105,9 @@ def _get(config: Mapping[str, Any], keys: tuple[str, ...]) -> Any:
 
 def _cross_references(config: Mapping[str, Any]) -> list[str]:
     """Names the tables and figures use must exist: runs, adaptation settings, sequences."""
-    runs = _get(config, ("training", "runs")) or {}
+    imported = _get(config, ("imported",)) or {}
+    runs = {**(_get(config, ("training", "runs")) or {}),
+            **{k: {"posenet": v.get("posenet", "attention")} for k, v in imported.items()}}
     defaults = _get(config, ("training", "defaults")) or {}
     settings = _get(config, ("adaptation",)) or {}
     problems = []
@@ -131,6 +133,8 @@ def _cross_references(config: Mapping[str, Any]) -> list[str]:
         for s in t2["sequences"]:
             if s not in odo:
                 problems.append(f"tables.table2.sequences: {s!r} is not one of datasets.kitti_odometry.sequences {odo}")
+    for run in set(imported) & set(_get(config, ("training", "runs")) or {}):
+        problems.append(f"imported.{run}: also a training run (training.runs.{run}); one name, one source of weights")
     att = _get(config, ("figures", "attention"))
     if att:
         run = att["run"]
@@ -159,6 +163,10 @@ def _missing_paths(config: Mapping[str, Any], base: Path) -> list[str]:
         value = _get(config, keys)
         if value is not None and not (base / value).is_file():
             problems.append(f"{'.'.join(keys)}: file {value!r} does not exist")
+    for run, entry in (_get(config, ("imported",)) or {}).items():
+        for key in ("pose", "disp"):
+            if not (base / entry[key]).is_file():
+                problems.append(f"imported.{run}.{key}: file {entry[key]!r} does not exist")
     for label, folder in (_get(config, ("tables", "table1", "external")) or {}).items():
         if not (base / folder).is_dir():
             problems.append(f"tables.table1.external.{label}: folder {folder!r} does not exist")

@@ -57,6 +57,9 @@ TINY["tables"] = {
 TINY["figures"] = {"attention": {"run": "attention", "sequences": ["kitti_odometry/00"], "frames": [0, 2],
                                  "intervals": [1, 3]}}
 ORB_ID = orb_id(OrbParams.from_mapping(TINY["orb"]))
+# what an ORB change reruns: every cache, and the attention run (3 predictions, 3 + 1 adaptations, tables, figures)
+ORB_RUN_JOBS = {"orb": 7, "train": 1, "infer": 3, "adapt": 4, "evaluate": 7, "table": 3, "plot_trajectories": 3,
+                "plot_attention": 1}
 
 
 def snakemake(workdir: Path, *args: str, config: str = "tiny.yaml") -> subprocess.CompletedProcess:
@@ -129,13 +132,14 @@ def test_dag_builds_an_orb_store_for_every_prepared_store(workdir):
 def test_a_training_side_change_schedules_no_orb_job(workdir):
     """The split seed feeds the training manifest and what follows it: ORB and preparation stay."""
     jobs = planned(workdir, {("datasets", "kitti_raw", "split_seed"): 1})
-    assert jobs == {"kitti_raw_manifest": 1, "train": 2, "infer": 6, "adapt": 6, "evaluate": 12}
+    assert jobs == {"kitti_raw_manifest": 1, "train": 2, "infer": 6, "adapt": 5, "evaluate": 11, "table": 3,
+                    "plot_trajectories": 3, "plot_attention": 1}
 
 
 def test_an_orb_change_makes_a_new_cache_beside_the_old(workdir):
     jobs = planned(workdir, {("orb", "nfeatures"): 500})
     # the baseline PoseNet reads no ORB: only the attention run trains and predicts again
-    assert jobs == {"orb": 7, "train": 1, "infer": 3, "adapt": 3, "evaluate": 6}
+    assert jobs == ORB_RUN_JOBS
     res = snakemake(workdir, "-n", config="changed.yaml")
     assert "orb/" + ORB_ID not in res.stdout and res.stdout.count("orb/") >= 7
 
@@ -185,7 +189,7 @@ def test_editing_the_orb_stage_reruns_orb_and_the_orb_runs(workdir):
     undo = _edit(workdir, "orbsfm/orb/extract.py")
     jobs = planned(workdir)
     undo()
-    assert jobs == {"orb": 7, "train": 1, "infer": 3, "adapt": 3, "evaluate": 6}
+    assert jobs == ORB_RUN_JOBS
 
 
 def test_editing_the_renderer_reruns_synth_and_what_follows(workdir):
@@ -220,21 +224,25 @@ def test_training_rule_writes_protected_checkpoints(workdir):
     assert planned(workdir, {("training", "defaults", "lr"): 2e-4}, target) == {"train": 1}
 
 
-def test_every_run_predicts_and_evaluates_every_test_sequence(workdir):
+def test_every_table_cell_is_predicted_and_evaluated(workdir):
     from orbsfm.adapt.soa import SoaOptions
     from orbsfm.io.poses import read_pose_file
 
     soa = SoaOptions(iterations=1).adapt_id
-    seqs = ["kitti_odometry/00", "vkitti2/Scene01_clone", "vkitti2/Scene01_fog"]
-    for run in ("baseline", "attention"):
-        for adapt in ("none", soa):
-            for seq in seqs:
-                pred = read_pose_file(workdir / "predictions" / run / adapt / f"{seq}.txt")
-                assert pred.poses.shape == (5, 4, 4)
-                m = json.loads((workdir / "metrics" / run / adapt / f"{seq}.json").read_text())
-                assert m["frames"] == 5 and m["align"] == "7dof" and m["ate_m"] >= 0
-                assert m["t_err_pct"] is None and "no segment" in m["segment_note"]  # 5 frames: no 100 m
-        assert (workdir / "predictions" / run / soa / "vkitti2" / "Scene01_fog.pt").is_file()
+    cells = [(run, adapt, seq) for run in ("baseline", "attention") for adapt in ("none", soa)
+             for seq in ["kitti_odometry/00"]]
+    cells += [(run, adapt, f"vkitti2/Scene01_{c}") for run, adapt in (("baseline", "none"), ("attention", "none"),
+                                                                       ("attention", soa)) for c in ("clone", "fog")]
+    cells += [(run, "none", seq) for run in ["constant_velocity"]
+              for seq in ("kitti_odometry/00", "vkitti2/Scene01_clone", "vkitti2/Scene01_fog")]
+    for run, adapt, seq in cells:
+        pred = read_pose_file(workdir / "predictions" / run / adapt / f"{seq}.txt")
+        assert pred.poses.shape == (5, 4, 4)
+        m = json.loads((workdir / "metrics" / run / adapt / f"{seq}.json").read_text())
+        assert m["frames"] == 5 and m["align"] == "7dof" and m["ate_m"] >= 0
+        assert m["t_err_pct"] is None and "no segment" in m["segment_note"]  # 5 frames: no 100 m
+    assert (workdir / "predictions" / "attention" / soa / "vkitti2" / "Scene01_fog.pt").is_file()
+    assert not (workdir / "predictions" / "baseline" / soa / "vkitti2").exists()  # no table asks for it
     # the odometry ground truth is the download's own poses file
     log = (workdir / "logs" / "evaluate" / "baseline" / "none" / "kitti_odometry" / "00.log").read_text()
     assert "kitti_odometry/poses/00.txt" in log

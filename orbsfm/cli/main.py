@@ -191,6 +191,16 @@ def _tables(sub: argparse._SubParsersAction) -> None:
     a.set_defaults(module="orbsfm.cli.tables")
 
 
+def _released(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("import-checkpoint", help="the authors' released PoseNet + DispNet weights -> models/{run}/")
+    p.add_argument("--pose", required=True, help="released exp_pose_*.pth.tar")
+    p.add_argument("--disp", required=True, help="released dispnet_*.pth.tar")
+    p.add_argument("--posenet", choices=["baseline", "concat", "attention"], default="attention")
+    p.add_argument("--depth-encoder", type=int, choices=[18, 50], default=50)
+    p.add_argument("--out", required=True, help="models/{run}: checkpoint_best.pt, checkpoint_latest.pt, config.yaml")
+    p.set_defaults(module="orbsfm.cli.released")
+
+
 def _figures(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plot-trajectories", help="top view of ground truth and predictions, aligned as evaluated (Fig. 6)")
     p.add_argument("--gt", required=True, help="ground-truth KITTI pose file")
@@ -218,7 +228,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"orbsfm {__version__}")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_synth, _prepare, _manifest, _orb, _train, _infer, _evaluate, _info, _tables, _figures):
+    for add in (_synth, _prepare, _manifest, _orb, _train, _infer, _evaluate, _info, _tables, _figures, _released):
         add(sub)
     return parser
 

@@ -98,6 +98,9 @@ class ProvenanceGraph:
         if path in self.artifacts:
             return path
         cfg = yaml.safe_load(Path(path).read_text())
+        if "imported" in cfg:  # released weights (orbsfm import-checkpoint): the chain ends at their files
+            inputs = [self._add(cfg["imported"][k]["path"], "released_checkpoint") for k in ("pose", "disp")]
+            return self._add(path, "import_config", inputs, posenet=cfg["options"].get("posenet"))
         stores = list(cfg.get("train_stores", [])) + list(cfg.get("val_stores", []))
         inputs = []
         if cfg.get("manifest"):

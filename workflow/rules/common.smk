@@ -77,10 +77,16 @@ def parent(path, levels=1):
     return str(p)
 
 
+IMPORTED = config.get("imported", {})
+
+
 def run_options(run):
-    """JSON options of one training run: defaults updated by the run's own entry."""
+    """JSON options of one training run: defaults updated by the run's own entry (imported: its PoseNet)."""
     import json
 
+    if run in IMPORTED:
+        e = IMPORTED[run]
+        return json.dumps({"posenet": e.get("posenet", "attention"), "depth_encoder": e.get("depth_encoder", 50)})
     opts = {**config["training"]["defaults"], **config["training"]["runs"][run]}
     return json.dumps(opts, sort_keys=True)
 
@@ -93,7 +99,7 @@ def kitti_raw_training_stores(kind):
 
 # ---- test time: which sequences, which SOA settings
 LENGTHS = [100.0 * i for i in range(1, 9)]  # the KITTI devkit's segment lengths (m)
-RUNS = list(config.get("training", {}).get("runs", {}))
+RUNS = [*config.get("training", {}).get("runs", {}), *config.get("imported", {})]
 SETTINGS = config.get("adaptation", {})
 TABLES = config.get("tables", {})
 

@@ -1,6 +1,7 @@
 # stores + manifest -> models/{run}/ (checkpoints, loss log, resolved options).
 # Work state lives in models/{run}/train/ (not an output), so a killed job
-# resumes from its latest checkpoint; the finished files are protected.
+# resumes from its latest checkpoint; the finished files are protected. Runs under
+# `imported:` take the authors' released weights instead (rule import_checkpoint).
 if "training" in config and RAW is not None:
 
     rule train:
@@ -32,3 +33,27 @@ if "training" in config and RAW is not None:
             "orbsfm train --manifest {input.manifest} --prepared-dir {params.prepared_dir} "
             "--orb-dir {params.orb_dir} --options {params.options:q} --out {params.out} "
             "--threads {threads} > {log} 2>&1"
+
+
+rule import_checkpoint:
+    output:
+        best=protected("models/{run}/checkpoint_best.pt"),
+        latest=protected("models/{run}/checkpoint_latest.pt"),
+        config=protected("models/{run}/config.yaml"),
+    input:
+        pose=lambda w: IMPORTED[w.run]["pose"],
+        disp=lambda w: IMPORTED[w.run]["disp"],
+        src=sources("orbsfm.cli.released"),
+    params:
+        posenet=lambda w: IMPORTED[w.run].get("posenet", "attention"),
+        depth_encoder=lambda w: IMPORTED[w.run].get("depth_encoder", 50),
+        out=lambda w, output: parent(output.best),
+    wildcard_constraints:
+        run="|".join(IMPORTED) or "no-imported-run",
+    log:
+        "logs/train/{run}.import.log",
+    conda:
+        ENV
+    shell:
+        "orbsfm import-checkpoint --pose {input.pose} --disp {input.disp} --posenet {params.posenet} "
+        "--depth-encoder {params.depth_encoder} --out {params.out} > {log} 2>&1"

@@ -292,3 +292,17 @@ properties:
           sequences: {type: array, items: {type: string, pattern: "^(kitti_odometry|vkitti2)/[A-Za-z0-9_]+$"}}
           frames: {type: array, minItems: 1, items: {type: integer, minimum: 0}, description: "frames n of the overlays"}
           intervals: {type: array, minItems: 1, items: {type: integer, minimum: 1}, description: "k - n of the frame-interval study"}
+
+  imported:
+    description: "runs whose weights are the authors' released checkpoints (orbsfm import-checkpoint), not trained here"
+    type: object
+    propertyNames: {pattern: "^[A-Za-z0-9_-]+$", not: {enum: [constant_velocity, external]}}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [pose, disp]
+      properties:
+        pose: {type: string, description: "released exp_pose_*.pth.tar"}
+        disp: {type: string, description: "released dispnet_*.pth.tar"}
+        posenet: {enum: [baseline, concat, attention], description: "default attention"}
+        depth_encoder: {enum: [18, 50], description: "default 50 (the released DispNet)"}

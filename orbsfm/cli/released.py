@@ -1,0 +1,34 @@
+"""``orbsfm import-checkpoint``: the authors' released weights as an orbsfm run (models/{run}/)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import yaml
+
+from orbsfm.models.released import import_released
+from orbsfm.tables.hashing import content_hash
+from orbsfm.train.checkpoint import save_checkpoint
+from orbsfm.train.options import RunOptions
+
+
+def run(args: argparse.Namespace) -> int:
+    depth_net, pose_net = import_released(args.pose, args.disp, args.posenet, args.depth_encoder)
+    options = RunOptions.from_mapping({"posenet": args.posenet, "depth_encoder": args.depth_encoder,
+                                       "iterations": 1, "seed": 0})
+    out = Path(args.out)
+    state = {"depth_net": depth_net.state_dict(), "pose_net": pose_net.state_dict(), "optimizer": {},
+             "scaler": {}, "iteration": 0, "best_val": float("nan"), "options": options.to_dict()}
+    for name in ("checkpoint_best.pt", "checkpoint_latest.pt"):
+        save_checkpoint(out / name, state)
+    # the provenance chain reads config.yaml beside the checkpoint: here it names the released files
+    config = {"options": options.to_dict(), "imported": {
+        "pose": {"path": str(args.pose), "sha256": content_hash(args.pose)},
+        "disp": {"path": str(args.disp), "sha256": content_hash(args.disp)},
+        "note": "released ORB-SfMLearner weights renamed by orbsfm.models.released; not trained here"}}
+    tmp = out / ".config.yaml.tmp"
+    tmp.write_text(yaml.safe_dump(config, sort_keys=False))
+    tmp.replace(out / "config.yaml")
+    print(f"{out}: released {args.posenet} PoseNet and ResNet-{args.depth_encoder} DispNet imported")
+    return 0
