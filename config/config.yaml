@@ -120,7 +120,7 @@ tables:
   table2:                         # SOA ablation of one run (paper: attention on 07 and 09)
     run: attention
     base: soa
-    sequences: ["00", "01"]
+    sequences: ["01"]             # one route (its 90-degree turn), to keep the ablation's 3 extra SOA runs short
     variants:                     # each = `base` updated; frames = snippet_length
       - {iterations: 2, selective: true, snippet_length: 3}
       - {iterations: 2, selective: false, snippet_length: 3}

@@ -266,3 +266,33 @@ def attention_figures():
     if not FIG_ATT or "training" not in config:
         return []
     return [f"results/figures/attention/{s}.png" for s in FIG_ATT["sequences"]]
+
+
+# ---- resources: config `resources.<group>` over these defaults, and a profile's
+# set-resources / set-threads over both. gpu: 1 asks a cluster for a GPU; run
+# locally, the commands use CUDA when present and the CPU otherwise.
+RESOURCE_DEFAULTS = {
+    "synth": {"threads": 1, "mem_mb": 2000, "runtime": 20, "gpu": 0},
+    "prepare": {"threads": 1, "mem_mb": 2000, "runtime": 30, "gpu": 0},
+    "orb": {"threads": 1, "mem_mb": 2000, "runtime": 30, "gpu": 0},
+    "train": {"threads": 2, "mem_mb": 8000, "runtime": 120, "gpu": 1},
+    "infer": {"threads": 1, "mem_mb": 4000, "runtime": 30, "gpu": 1},
+    "adapt": {"threads": 1, "mem_mb": 6000, "runtime": 60, "gpu": 1},
+    "evaluate": {"threads": 1, "mem_mb": 1000, "runtime": 10, "gpu": 0},
+    "table": {"threads": 1, "mem_mb": 2000, "runtime": 30, "gpu": 0},
+    "figures": {"threads": 1, "mem_mb": 2000, "runtime": 10, "gpu": 0},
+}
+
+
+def _resource_group(group):
+    return {**RESOURCE_DEFAULTS[group], **config.get("resources", {}).get(group, {})}
+
+
+def threads_of(group):
+    return _resource_group(group)["threads"]
+
+
+def resources_of(group):
+    """mem_mb, runtime (minutes) and gpu of a rule group."""
+    r = _resource_group(group)
+    return {k: r[k] for k in ("mem_mb", "runtime", "gpu")}

@@ -13,6 +13,9 @@ rule groundtruth:
         src=sources("orbsfm.cli.inspect"),
     wildcard_constraints:
         dataset="vkitti2|kitti_raw",
+    threads: threads_of("evaluate")
+    resources:
+        **resources_of("evaluate"),
     log:
         "logs/groundtruth/{dataset}/{sequence}.log",
     conda:
@@ -35,6 +38,9 @@ rule evaluate:
         lengths=" ".join(f"{v:g}" for v in config.get("evaluation", {}).get("segment_lengths", LENGTHS)),
     wildcard_constraints:
         run="|".join([*RUNS, "constant_velocity"]),
+    threads: threads_of("evaluate")
+    resources:
+        **resources_of("evaluate"),
     log:
         "logs/evaluate/{run}/{adapt_id}/{dataset}/{sequence}.log",
     conda:
@@ -58,6 +64,9 @@ rule evaluate_external:
         lengths=" ".join(f"{v:g}" for v in config.get("evaluation", {}).get("segment_lengths", LENGTHS)),
     wildcard_constraints:
         label="|".join(EXTERNAL) or "no-external-configured",
+    threads: threads_of("evaluate")
+    resources:
+        **resources_of("evaluate"),
     log:
         "logs/evaluate/external/{label}/{dataset}/{sequence}.log",
     conda:

@@ -15,6 +15,9 @@ rule plot_trajectories:
         preds=lambda w: " ".join(shlex.quote(f"{c['method']}={c['prediction']}")
                                  for c in trajectory_cells(w.dataset, w.sequence)),
         align=config.get("evaluation", {}).get("align", "7dof"),
+    threads: threads_of("figures")
+    resources:
+        **resources_of("figures"),
     log:
         "logs/figures/trajectories/{dataset}/{sequence}.log",
     conda:
@@ -36,7 +39,9 @@ rule plot_attention:
     params:
         frames=" ".join(str(n) for n in FIG_ATT["frames"]) if FIG_ATT else "",
         intervals=" ".join(str(k) for k in FIG_ATT["intervals"]) if FIG_ATT else "",
-    threads: 1
+    threads: threads_of("figures")
+    resources:
+        **resources_of("figures"),
     log:
         "logs/figures/attention/{dataset}/{sequence}.log",
     conda:

@@ -19,9 +19,9 @@ rule infer:
     wildcard_constraints:
         run="|".join(RUNS) or "no-run-configured",
         dataset="kitti_odometry|vkitti2|kitti_raw",
-    threads: 1
+    threads: threads_of("infer")
     resources:
-        gpu=1,
+        **resources_of("infer"),
     log:
         "logs/infer/{run}/none/{dataset}/{sequence}.log",
     conda:
@@ -48,9 +48,9 @@ rule adapt:
         run="|".join(RUNS) or "no-run-configured",
         adapt_id="|".join(ADAPT) or "no-soa-configured",
         dataset="kitti_odometry|vkitti2|kitti_raw",
-    threads: 1
+    threads: threads_of("adapt")
     resources:
-        gpu=1,
+        **resources_of("adapt"),
     log:
         "logs/adapt/{run}/{adapt_id}/{dataset}/{sequence}.log",
     conda:
@@ -69,6 +69,9 @@ rule constant_velocity:
         src=sources("orbsfm.cli.inspect"),
     wildcard_constraints:
         dataset="kitti_odometry|vkitti2|kitti_raw",
+    threads: threads_of("evaluate")
+    resources:
+        **resources_of("evaluate"),
     log:
         "logs/infer/constant_velocity/{dataset}/{sequence}.log",
     conda:

@@ -21,7 +21,9 @@ rule orb:
     wildcard_constraints:
         orb_id=ORB_ID,
         dataset="kitti_raw|kitti_odometry|vkitti2",
-    threads: 1
+    threads: threads_of("orb")
+    resources:
+        **resources_of("orb"),
     log:
         "logs/orb/{orb_id}/{dataset}/{sequence}.log",
     conda:

@@ -24,6 +24,9 @@ if RAW is not None:
             date=r"\d{4}_\d{2}_\d{2}",
             number=r"\d{4}",
             camera=r"0[0-3]",
+        threads: threads_of("prepare")
+        resources:
+            **resources_of("prepare"),
         log:
             "logs/prepare/kitti_raw/{date}_drive_{number}_{camera}.log",
         conda:
@@ -49,6 +52,9 @@ if RAW is not None:
             cameras=" ".join(RAW["cameras"]),
             val_fraction=RAW["val_fraction"],
             seed=RAW["split_seed"],
+        threads: threads_of("evaluate")
+        resources:
+            **resources_of("evaluate"),
         log:
             "logs/prepare/kitti_raw/manifest.log",
         conda:
@@ -75,6 +81,9 @@ if ODO is not None:
             compression=PREP.get("compression", "none"),
         wildcard_constraints:
             sequence=r"\d{2}",
+        threads: threads_of("prepare")
+        resources:
+            **resources_of("prepare"),
         log:
             "logs/prepare/kitti_odometry/{sequence}.log",
         conda:
@@ -101,6 +110,9 @@ if VK2 is not None:
             compression=PREP.get("compression", "none"),
         wildcard_constraints:
             scene=r"\d{2}",
+        threads: threads_of("prepare")
+        resources:
+            **resources_of("prepare"),
         log:
             "logs/prepare/vkitti2/Scene{scene}_{condition}.log",
         conda:

@@ -15,6 +15,9 @@ if SYN is not None:
             src=sources("orbsfm.cli.synth"),
         params:
             size=SYN_SIZE,
+        threads: threads_of("synth")
+        resources:
+            **resources_of("synth"),
         log:
             "logs/synth/kitti_raw/{date}_calib.log",
         conda:
@@ -34,6 +37,9 @@ if SYN is not None:
         wildcard_constraints:
             date=r"\d{4}_\d{2}_\d{2}",
             number=r"\d{4}",
+        threads: threads_of("synth")
+        resources:
+            **resources_of("synth"),
         log:
             "logs/synth/kitti_raw/{date}_drive_{number}.log",
         conda:
@@ -53,6 +59,9 @@ if SYN is not None:
             seed=lambda w: derived_seed(SYN["seed"], "kitti_odometry", w.sequence),
             frames=SYN["kitti_odometry"]["frames"],
             size=SYN_SIZE,
+        threads: threads_of("synth")
+        resources:
+            **resources_of("synth"),
         log:
             "logs/synth/kitti_odometry/{sequence}.log",
         conda:
@@ -71,6 +80,9 @@ if SYN is not None:
             frames=SYN["vkitti2"]["frames"],
             size=SYN_SIZE,
             conditions=" ".join(SYN["vkitti2"]["conditions"]),
+        threads: threads_of("synth")
+        resources:
+            **resources_of("synth"),
         log:
             "logs/synth/vkitti2/Scene{scene}.log",
         conda:

@@ -16,6 +16,9 @@ rule table:
         spec=lambda w: json.dumps(table_spec(w.table), sort_keys=True),
     wildcard_constraints:
         table="table1|table2|table3",
+    threads: threads_of("table")
+    resources:
+        **resources_of("table"),
     log:
         "logs/tables/{table}.log",
     conda:

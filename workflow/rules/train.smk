@@ -22,9 +22,9 @@ if "training" in config and RAW is not None:
             out=lambda w, output: parent(output.best),
         wildcard_constraints:
             run="|".join(config["training"]["runs"]),
-        threads: 2
+        threads: threads_of("train")
         resources:
-            gpu=1,
+            **resources_of("train"),
         log:
             "logs/train/{run}.log",
         conda:
@@ -50,6 +50,9 @@ rule import_checkpoint:
         out=lambda w, output: parent(output.best),
     wildcard_constraints:
         run="|".join(IMPORTED) or "no-imported-run",
+    threads: threads_of("evaluate")
+    resources:
+        **resources_of("evaluate"),
     log:
         "logs/train/{run}.import.log",
     conda:

@@ -306,3 +306,18 @@ properties:
         disp: {type: string, description: "released dispnet_*.pth.tar"}
         posenet: {enum: [baseline, concat, attention], description: "default attention"}
         depth_encoder: {enum: [18, 50], description: "default 50 (the released DispNet)"}
+
+  resources:
+    description: "per rule group: threads, mem_mb, runtime (min), gpu (workflow/rules/common.smk has the defaults)"
+    type: object
+    additionalProperties: false
+    propertyNames: {enum: [synth, prepare, orb, train, infer, adapt, evaluate, table, figures]}
+    patternProperties:
+      ".*":
+        type: object
+        additionalProperties: false
+        properties:
+          threads: {type: integer, minimum: 1}
+          mem_mb: {type: integer, minimum: 1}
+          runtime: {type: integer, minimum: 1}
+          gpu: {type: integer, minimum: 0}
