@@ -21,4 +21,5 @@ dependencies:
       - pytest==9.2.0
       - jsonschema==4.26.0
       - PyYAML==6.0.4
+      - snakemake-executor-plugin-cluster-generic==1.0.9
       - -e ..

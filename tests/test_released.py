@@ -117,6 +117,7 @@ def test_import_checkpoint_writes_a_run_that_inference_reads(tmp_path, capsys):
                  "--out", str(out)]) == 0
     depth_net, pose_net, opt = load_networks(out / "checkpoint_best.pt")
     assert opt.posenet == "attention" and opt.depth_encoder == 18
+    assert (opt.densify.flag_value, opt.densify.rounding, opt.densify.collisions) == (1 / 255, "trunc", "last")
     assert torch.equal(pose_net.decoder.pose2.weight, _released_attention_pose()["decoder.net.3.weight"])
     assert "imported" in (out / "config.yaml").read_text()
     # a PoseNet checkpoint given as the DispNet: refused, naming the file

@@ -349,3 +349,30 @@ def test_report_holds_the_tables_and_figures_with_their_captions(workdir):
     for name in ("table1.csv", "table2.csv", "table3.csv", "Scene01_fog.png", "Trajectories", "Attention"):
         assert name in html, name
     assert "aligned to the ground truth as the metrics are" in html  # the trajectory caption
+
+
+def test_jobs_submitted_through_the_cluster_generic_executor_build_the_table(workdir, tmp_path):
+    """Snakemake's cluster-generic executor with a stand-in for sbatch: the jobs really run."""
+    from orbsfm.adapt.soa import SoaOptions
+
+    soa = SoaOptions(iterations=1).adapt_id
+    gone = [workdir / "results" / "table1.csv", workdir / "metrics" / "attention" / soa / "kitti_odometry" / "00.json",
+            workdir / "predictions" / "baseline" / "none" / "kitti_odometry" / "00.txt"]
+    for p in gone:
+        p.unlink()
+    record = tmp_path / "submitted.txt"
+    env_record = {"FAKE_SBATCH_RECORD": str(record)}
+    os.environ.update(env_record)
+    try:
+        res = snakemake(workdir, "results/table1.csv", "--executor", "cluster-generic", "--jobs", "2",
+                        "--cluster-generic-submit-cmd", str(REPO / "tests" / "cluster" / "fake_sbatch.sh"),
+                        "--latency-wait", "5")
+    finally:
+        os.environ.pop("FAKE_SBATCH_RECORD")
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    submitted = sorted(line.split()[1] for line in record.read_text().splitlines())
+    # the baseline's prediction, its metrics, the attention+soa metrics, the table: each a submitted job
+    assert submitted == ["evaluate", "evaluate", "infer", "table"], submitted
+    assert all(p.is_file() for p in gone)
+    rows = _table(workdir, "table1")
+    assert len(rows) == 5 and all(float(r["ate_m"]) >= 0 for r in rows)

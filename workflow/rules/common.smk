@@ -1,6 +1,7 @@
 # Shared helpers: config validation, sequence lists, paths (included first).
 import json
 import shlex
+from functools import lru_cache
 import sys
 from pathlib import Path
 
@@ -105,14 +106,14 @@ TABLES = config.get("tables", {})
 
 
 def soa_id(options):
-    from orbsfm.adapt.soa import SoaOptions
+    from orbsfm.adapt.options import SoaOptions
 
     return SoaOptions.from_mapping(options).adapt_id
 
 
 def table2_variants():
     """[(options mapping, SoaOptions)] of Table II: the base setting updated by each variant."""
-    from orbsfm.adapt.soa import SoaOptions
+    from orbsfm.adapt.options import SoaOptions
 
     t2 = TABLES.get("table2")
     if not t2:
@@ -145,6 +146,7 @@ def test_sequences():
     return out
 
 
+@lru_cache(maxsize=None)
 def run_uses_orb(run):
     from orbsfm.train.options import RunOptions
 
@@ -203,7 +205,8 @@ def method_cells(methods, sequences, with_guess, **keys_of):
     return cells
 
 
-def table_cells(name):
+@lru_cache(maxsize=None)
+def _table_cells(name):
     t = TABLES.get(name)
     if not t or "training" not in config:
         return []
@@ -227,6 +230,11 @@ def table_cells(name):
         dataset, seq = where.split("/")
         seqs.append((dataset, seq, {"scene": sc, "condition": "kitti"}))
     return method_cells(t["methods"], seqs, t.get("constant_velocity", False))
+
+
+def table_cells(name):
+    """The cells of a configured table (dicts; copies, the cache stays untouched)."""
+    return [dict(c) for c in _table_cells(name)]
 
 
 def table_spec(name):
