@@ -356,7 +356,10 @@ def test_jobs_submitted_through_the_cluster_generic_executor_build_the_table(wor
     from orbsfm.adapt.soa import SoaOptions
 
     soa = SoaOptions(iterations=1).adapt_id
+    # (an intermediate file alone would not be remade: Snakemake takes a missing input of an
+    # up-to-date output for a removed temporary, so the metrics go too)
     gone = [workdir / "results" / "table1.csv", workdir / "metrics" / "attention" / soa / "kitti_odometry" / "00.json",
+            workdir / "metrics" / "baseline" / "none" / "kitti_odometry" / "00.json",
             workdir / "predictions" / "baseline" / "none" / "kitti_odometry" / "00.txt"]
     for p in gone:
         p.unlink()
