@@ -121,3 +121,13 @@ figures:
     sequences: [kitti_odometry/09, vkitti2/Scene01_fog]
     frames: [100, 500]
     intervals: [1, 2, 4, 8]
+
+# Per rule group (workflow/rules/common.smk has the synthetic-sized defaults):
+# 832x256 frames, ResNet-50 DepthNet. Profiles may override per rule.
+resources:
+  prepare: {mem_mb: 2000}
+  orb: {mem_mb: 2000}
+  train: {threads: 8, mem_mb: 32000, runtime: 2880, gpu: 1}
+  infer: {mem_mb: 8000, runtime: 60, gpu: 1}
+  adapt: {mem_mb: 16000, runtime: 480, gpu: 1}
+  table: {mem_mb: 4000, runtime: 120}

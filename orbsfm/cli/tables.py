@@ -87,8 +87,9 @@ def _audit(args: argparse.Namespace) -> int:
             return 1
     bad = res.first_mismatch
     if bad is not None:
-        print(f"audit FAILED: {bad.kind} {bad.path} is {bad.status} (its content no longer matches the hash "
-              "recorded when the table was built)", file=sys.stderr)
+        why = ("its content no longer matches the hash recorded when the table was built"
+               if bad.status == "changed" else "it was there when the table was built")
+        print(f"audit FAILED: {bad.kind} {bad.path} is {bad.status} ({why})", file=sys.stderr)
         return 1
     print("audit passed: every artifact matches its recorded hash")
     return 0

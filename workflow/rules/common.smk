@@ -279,16 +279,19 @@ def attention_figures():
 # ---- resources: config `resources.<group>` over these defaults, and a profile's
 # set-resources / set-threads over both. gpu: 1 asks a cluster for a GPU; run
 # locally, the commands use CUDA when present and the CPU otherwise.
+# Memory defaults fit the synthetic default (measured peak RSS: training 1.9 GB, SOA
+# 1.8 GB at 128x64); Snakemake schedules local jobs within the machine's free memory,
+# so oversized claims serialise them. config/kitti.yaml sets the paper-scale values.
 RESOURCE_DEFAULTS = {
-    "synth": {"threads": 1, "mem_mb": 2000, "runtime": 20, "gpu": 0},
-    "prepare": {"threads": 1, "mem_mb": 2000, "runtime": 30, "gpu": 0},
-    "orb": {"threads": 1, "mem_mb": 2000, "runtime": 30, "gpu": 0},
-    "train": {"threads": 2, "mem_mb": 8000, "runtime": 120, "gpu": 1},
-    "infer": {"threads": 1, "mem_mb": 4000, "runtime": 30, "gpu": 1},
-    "adapt": {"threads": 1, "mem_mb": 6000, "runtime": 60, "gpu": 1},
+    "synth": {"threads": 1, "mem_mb": 1000, "runtime": 20, "gpu": 0},
+    "prepare": {"threads": 1, "mem_mb": 1000, "runtime": 30, "gpu": 0},
+    "orb": {"threads": 1, "mem_mb": 1000, "runtime": 30, "gpu": 0},
+    "train": {"threads": 2, "mem_mb": 3000, "runtime": 120, "gpu": 1},
+    "infer": {"threads": 1, "mem_mb": 2000, "runtime": 30, "gpu": 1},
+    "adapt": {"threads": 1, "mem_mb": 3000, "runtime": 60, "gpu": 1},
     "evaluate": {"threads": 1, "mem_mb": 1000, "runtime": 10, "gpu": 0},
-    "table": {"threads": 1, "mem_mb": 2000, "runtime": 30, "gpu": 0},
-    "figures": {"threads": 1, "mem_mb": 2000, "runtime": 10, "gpu": 0},
+    "table": {"threads": 1, "mem_mb": 1000, "runtime": 30, "gpu": 0},
+    "figures": {"threads": 1, "mem_mb": 1000, "runtime": 10, "gpu": 0},
 }
 
 
