@@ -1,14 +1,14 @@
-# Local runs: `snakemake --profile profiles/default` (the same as the plain
-# `snakemake --cores all` the Makefile uses, written down).
+# Snakemake reads this profile by itself for every run from this folder
+# (`profiles/default/` is its default), so it holds only what suits any machine.
 cores: all                  # every core of this machine
-resources:
-  - gpu=1                   # at most one job holding the (single) GPU at a time; jobs fall back to the CPU without one
-keep-going: false
 rerun-incomplete: true      # a job killed half-way is rerun, its outputs removed first
-printshellcmds: false
 show-failed-logs: true      # print the log of a failed job (each rule writes one)
-# Per-rule overrides, if a machine needs them (names are rules; values as in
-# config `resources:`):
+# On a machine with GPUs, let at most that many GPU jobs (train, infer, adapt) run
+# at once; without a limit they all share the device. Not set here: on a CPU-only
+# machine it would make the CPU jobs wait for one another.
+# resources:
+#   - gpu=1
+# Per-rule overrides (rule names; values as in the config's `resources:`):
 # set-threads:
 #   train: 8
 # set-resources:
