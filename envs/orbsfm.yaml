@@ -22,4 +22,5 @@ dependencies:
       - jsonschema==4.26.0
       - PyYAML==6.0.4
       - snakemake-executor-plugin-cluster-generic==1.0.9
+      - pytest-xdist==3.9.0
       - -e ..

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -51,9 +52,14 @@ def test_the_paper_scale_dag_plans_every_job_in_under_5_seconds(tmp_path):
            "--quiet", "rules", "--configfile", str(tmp_path / "kitti_fake.yaml"), "--",
            "results/table1.csv", "results/table2.csv", "results/table3.csv"]
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    # the planner's own CPU time (user + sys of the child): what it takes on an idle machine,
+    # whatever else the test run has on the same cores
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     res = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp_path)
-    seconds = time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    seconds = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     assert res.returncode == 0, res.stderr[-3000:]
     jobs = {p[0]: int(p[1]) for p in (l.split() for l in res.stdout.splitlines())
             if len(p) == 2 and p[1].isdigit() and p[0] not in ("job", "total")}
@@ -69,4 +75,4 @@ def test_the_paper_scale_dag_plans_every_job_in_under_5_seconds(tmp_path):
     assert jobs["evaluate"] == 6 * seqs + seqs + 3 * 2 + 3 * vk + vk
     assert jobs["table"] == 3
     assert not any(rule.startswith("synth") for rule in jobs)
-    assert seconds < 5.0, f"planning took {seconds:.1f} s"
+    assert seconds < 5.0, f"planning took {seconds:.1f} s of CPU ({wall:.1f} s wall)"
