@@ -79,8 +79,6 @@ def test_table1_rows_hold_every_metric_and_the_protocol(tmp_path):
 
 def test_markdown_bolds_the_best_method_and_subtracts_the_paper(tmp_path):
     t = build_table(_table1_spec(tmp_path))
-    t.rows = [r | {"method": {"baseline": "baseline", "attention+soa": "attention+soa"}.get(r["method"], r["method"])}
-              for r in t.rows]
     md = to_markdown(t, PAPER, synthetic=False)
     ours = md.split("## The paper's values")[0]
     # 00 ATE: attention+soa 20.0 beats baseline 40.0; the guess (10.0) is a reference and never bold

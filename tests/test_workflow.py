@@ -315,7 +315,13 @@ def test_audit_passes_on_the_build_and_names_a_tampered_artifact(workdir):
                  f"orb_cache: orb/{ORB_ID}/kitti_raw", "prepared_store: prepared/kitti_raw", "raw: data/synthetic"):
         assert kind in out, kind
     prov = json.loads((workdir / "results" / "table1.provenance.json").read_text())
-    assert prov["code"]["git_commit"] is None or len(prov["code"]["git_commit"]) == 40
+    import re
+
+    import orbsfm
+
+    # the jobs run the installed (editable) package of this checkout: its commit, and whether it is dirty
+    assert prov["code"]["orbsfm"] == orbsfm.__version__ and isinstance(prov["code"]["dirty"], bool)
+    assert re.fullmatch(r"[0-9a-f]{40}", prov["code"]["git_commit"]), prov["code"]
     assert prov["libraries"]["torch"] == "2.14.1" and len(prov["rows"]) == 5
     soa = SoaOptions(iterations=1).adapt_id
     for rel in (f"predictions/attention/{soa}/kitti_odometry/00.txt", "models/baseline/checkpoint_best.pt"):

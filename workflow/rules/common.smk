@@ -136,16 +136,6 @@ ADAPT = soa_settings()
 ADAPT_OF = {name: soa_id(v) for name, v in SETTINGS.items()}  # setting name -> adapt_id
 
 
-def test_sequences():
-    """(dataset, sequence) of every test sequence: odometry sequences and vKITTI2 scene/conditions."""
-    out = []
-    if ODO is not None:
-        out += [("kitti_odometry", s) for s in ODO["sequences"]]
-    if VK2 is not None:
-        out += [("vkitti2", f"Scene{s}_{c}") for s in VK2["scenes"] for c in VK2["conditions"]]
-    return out
-
-
 @lru_cache(maxsize=None)
 def run_uses_orb(run):
     from orbsfm.train.options import RunOptions
@@ -245,11 +235,6 @@ def table_spec(name):
 
 def table_targets():
     return [f"results/{name}.csv" for name in ("table1", "table2", "table3") if table_cells(name)]
-
-
-def metric_files():
-    """Every metric file a configured table reads."""
-    return sorted({c["metrics"] for name in ("table1", "table2", "table3") for c in table_cells(name)})
 
 
 EXTERNAL = {slug(label): folder for label, folder in TABLES.get("table1", {}).get("external", {}).items()}
