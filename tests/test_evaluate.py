@@ -112,6 +112,45 @@ def test_short_trajectory_has_no_segment_metric():
     assert r.rpe_trans_m == pytest.approx(0.2)
 
 
+def turning(n: int, degrees_a_frame: float) -> np.ndarray:
+    """n poses 1 m apart, each turning right by ``degrees_a_frame`` from the one before."""
+    T = np.tile(np.eye(4), (n, 1, 1))
+    step = yaw(math.radians(degrees_a_frame))
+    step[2, 3] = 1.0
+    for i in range(1, n):
+        T[i] = T[i - 1] @ step
+    return T
+
+
+def test_turn_of_prediction_and_ground_truth_is_reported_unaligned():
+    from orbsfm.core.trajectory import constant_velocity
+
+    gt = turning(31, 3.0)  # +90 degrees in 30 steps
+    moved = yaw(0.7) @ gt
+    moved[:, :3, 3] *= 0.5  # a half-scale copy in another frame
+    for mode in ("none", "7dof"):
+        r = evaluate(gt, moved, align_mode=mode)
+        assert r.turn_gt_deg == pytest.approx(90.0, abs=1e-9) and r.turn_deg == pytest.approx(90.0, abs=1e-9)
+        assert r.turn_error_pct == pytest.approx(0.0, abs=1e-9)
+    half = turning(31, 1.5)  # learned the speed, half the turn
+    assert evaluate(gt, half).turn_error_pct == pytest.approx(50.0, abs=1e-9)
+    guess = evaluate(gt, constant_velocity(31))
+    assert guess.turn_deg == 0.0 and guess.turn_error_pct == pytest.approx(100.0, abs=1e-9)
+    left = evaluate(turning(31, -3.0), constant_velocity(31))
+    assert left.turn_gt_deg == pytest.approx(-90.0, abs=1e-9) and left.turn_error_pct == pytest.approx(100.0)
+    # no true turn to compare with: the error in % of it is not reported
+    s = evaluate(straight(31), turning(31, 1.0))
+    assert s.turn_gt_deg == 0.0 and s.turn_deg == pytest.approx(30.0) and s.turn_error_pct is None
+
+
+def test_turn_runs_over_the_evaluated_frames_only():
+    gt = turning(60, 3.0)
+    frames = np.concatenate([np.arange(5, 20), np.arange(30, 60)])  # 5 first frames and 20..29 missing
+    r = evaluate(gt, gt[frames], frames)
+    # successive evaluated frames: the gap 19 -> 30 is one step of 33 degrees
+    assert r.turn_gt_deg == pytest.approx(3.0 * (59 - 5), abs=1e-9) and r.turn_deg == pytest.approx(r.turn_gt_deg)
+
+
 def test_devkit_precision_rounds_path_lengths_to_float32():
     """Path lengths summed in float32 pick a different end frame when a double sum
     lands just past the threshold: the two precisions disagree exactly there."""
@@ -177,8 +216,10 @@ def test_cli_json_has_the_documented_keys(pair, capsys):
     assert run_cli("--gt", str(tmp / "gt.txt"), "--pred", str(tmp / "pred.txt"), "--align", "none", "--json",
                    "--segments", str(tmp / "seg.txt")) == 0
     out = json.loads(capsys.readouterr().out)
-    for k in ("ate_m", "t_err_pct", "r_err_deg_per_100m", "rpe_trans_m", "rpe_rot_deg", "segments"):
+    for k in ("ate_m", "t_err_pct", "r_err_deg_per_100m", "rpe_trans_m", "rpe_rot_deg", "turn_deg", "turn_gt_deg",
+              "turn_error_pct", "segments"):
         assert k in out
+    assert out["turn_deg"] == 0.0 and out["turn_gt_deg"] == 0.0 and out["turn_error_pct"] is None  # straight
     assert out["t_err_pct"] == pytest.approx(50 * np.mean([(L + 1) / L for _, L in expected_segments(300)]), rel=1e-6)
     assert out["rpe_trans_m"] == pytest.approx(0.5, rel=1e-6)
     assert len((tmp / "seg.txt").read_text().splitlines()) == out["segments"]
@@ -190,7 +231,7 @@ def test_cli_reads_thirteen_columns_and_reports_null_segments(pair, capsys):
     write_pose_file(tmp / "pred13.txt", gt[frames], frames)
     assert run_cli("--gt", str(tmp / "gt.txt"), "--pred", str(tmp / "pred13.txt"), "--json") == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["frames"] == 57 and out["ate_m"] < 1e-6
+    assert out["frames"] == 57 and out["ate_m"] < 1e-6 and out["turn_deg"] == out["turn_gt_deg"] == 0.0
     assert out["t_err_pct"] is None and "no segment" in out["segment_note"]
 
 

@@ -49,10 +49,11 @@ def test_file_hash_is_sha256_of_the_bytes(tmp_path):
 
 
 # ---- tables
-def _metrics(path: Path, ate: float, t: float | None, r: float | None) -> str:
+def _metrics(path: Path, ate: float, t: float | None, r: float | None, turn: float = 0.0, turn_gt: float = 0.0) -> str:
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"ate_m": ate, "t_err_pct": t, "r_err_deg_per_100m": r, "frames": 100,
-                                "align": "7dof", "precision": "double", "segment_lengths_m": [100.0, 200.0]}))
+    path.write_text(json.dumps({"ate_m": ate, "t_err_pct": t, "r_err_deg_per_100m": r, "turn_deg": turn,
+                                "turn_gt_deg": turn_gt, "frames": 100, "align": "7dof", "precision": "double",
+                                "segment_lengths_m": [100.0, 200.0]}))
     return str(path)
 
 
@@ -61,9 +62,13 @@ def _table1_spec(tmp_path: Path) -> dict:
     values = {("baseline", "00"): (40.0, 6.0, 2.0), ("baseline", "01"): (30.0, None, None),
               ("attention+soa", "00"): (20.0, 7.0, 1.0), ("attention+soa", "01"): (35.0, 3.0, 4.0),
               ("constant velocity", "00"): (10.0, 1.0, 0.5), ("constant velocity", "01"): (50.0, 9.0, 9.0)}
+    turns = {("baseline", "00"): 45.3, ("baseline", "01"): -3.0, ("attention+soa", "00"): 88.0,
+             ("attention+soa", "01"): -20.5}  # the guess's turn is 0
+    true = {"00": 90.0, "01": -21.0}
     for (method, seq), v in values.items():
         cells.append({"kind": "external", "method": method, "sequence": seq, "dataset": "kitti_odometry",
-                      "metrics": _metrics(tmp_path / method / f"{seq}.json", *v)})
+                      "metrics": _metrics(tmp_path / method / f"{seq}.json", *v, turns.get((method, seq), 0.0),
+                                          true[seq])})
     return {"table": "table1", "cells": cells}
 
 
@@ -74,7 +79,32 @@ def test_table1_rows_hold_every_metric_and_the_protocol(tmp_path):
     assert rows[0]["ate_m"] == "40.0" and rows[0]["t_err_pct"] == "6.0" and rows[1]["t_err_pct"] == ""
     assert rows[0]["align"] == "7dof" and rows[0]["frames_evaluated"] == "100"
     assert rows[0]["segment_lengths_m"] == "100 200"
-    assert list(rows[0])[:5] == ["method", "sequence", "ate_m", "t_err_pct", "r_err_deg_per_100m"]
+    assert list(rows[0]) == ["method", "sequence", "ate_m", "t_err_pct", "r_err_deg_per_100m", "turn_deg",
+                             "turn_gt_deg", "run", "adapt_id", "align", "precision", "segment_lengths_m",
+                             "frames_evaluated", "seed", "code_version"]
+    assert (rows[0]["turn_deg"], rows[0]["turn_gt_deg"]) == ("45.3", "90.0")
+    assert (rows[-1]["method"], rows[-1]["turn_deg"], rows[-1]["turn_gt_deg"]) == ("constant velocity", "0.0", "-21.0")
+
+
+def test_markdown_shows_each_methods_turn_beside_the_true_one(tmp_path):
+    t = build_table(_table1_spec(tmp_path))
+    for synthetic in (False, True):
+        md = to_markdown(t, PAPER, synthetic=synthetic)
+        turn = md.split("## Total turn (degrees, predicted / true)")[1].split("## The paper's values")[0]
+        assert "| Method | Metric | 00 | 01 |" in turn
+        assert "| baseline | Turn (deg) | +45.3 / +90.0 | -3.0 / -21.0 |" in turn
+        assert "| attention+soa | Turn (deg) | +88.0 / +90.0 | -20.5 / -21.0 |" in turn
+        assert "| constant velocity | Turn (deg) | +0.0 / +90.0 | +0.0 / -21.0 |" in turn
+        assert "**" not in turn
+
+
+def test_table_refuses_a_metric_file_without_turns(tmp_path):
+    from orbsfm.errors import InputError
+
+    old = tmp_path / "m.json"
+    old.write_text(json.dumps({"ate_m": 1.0, "t_err_pct": 2.0, "r_err_deg_per_100m": 3.0}))
+    with pytest.raises(InputError, match="m.json.*no turn_deg, turn_gt_deg"):
+        build_table({"table": "table1", "cells": [{"method": "x", "sequence": "00", "metrics": str(old)}]})
 
 
 def test_markdown_bolds_the_best_method_and_subtracts_the_paper(tmp_path):
@@ -90,8 +120,18 @@ def test_markdown_bolds_the_best_method_and_subtracts_the_paper(tmp_path):
     assert "| baseline | ATE (m) | -68.77 | -519.41 |" in diff
     assert "|  | Trans. err. (%) | -6.39 | n/a |" in diff
     assert "| attention+soa | ATE (m) | -14.63 | +17.91 |" in diff
-    assert "Synthetic data" not in md
-    assert "Synthetic data" in to_markdown(t, PAPER, synthetic=True)
+    assert "Synthetic data" not in md and "No difference between ours and the paper's" not in md
+
+
+def test_synthetic_tables_show_the_paper_beside_but_no_difference(tmp_path):
+    """The synthetic sequences share only their names with KITTI's: no difference is printed."""
+    t = build_table(_table1_spec(tmp_path))
+    md = to_markdown(t, PAPER, synthetic=True)
+    assert "Synthetic data" in md and "## The paper's values" in md
+    assert "| Ours (attention, with SOA) | ATE (m) |" in md  # the paper's own values, for reading beside
+    assert "Ours minus the paper's" not in md and "ours -> the paper's row" not in md
+    assert "No difference between ours and the paper's is shown" in md.split("## The paper's values")[1]
+    assert "## Ours minus the paper's (ours -> the paper's row:" in to_markdown(t, PAPER, synthetic=False)
 
 
 def test_paper_tables_parse_into_cells():

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from orbsfm.core.trajectory import align, ate, chain, constant_velocity, relative_to_first, umeyama
+from orbsfm.core.trajectory import (align, ate, chain, constant_velocity, relative_to_first, relative_yaw_deg,
+                                     total_turn, umeyama)
 from orbsfm.synth.rig import rigid, rot
 
 
@@ -49,6 +50,45 @@ def test_constant_velocity_guess_fits_a_straight_drive_only():
     straight[:, 2, 3] *= 1.3
     assert ate(constant_velocity(20), straight, "7dof") < 1e-9
     assert ate(constant_velocity(30), _trajectory(30), "7dof") > 0.1
+
+
+def _turning(steps: int, degrees_a_step: float) -> np.ndarray:
+    """steps + 1 poses: each step turns by the given yaw (camera y axis) and goes 1 m forward."""
+    a = np.radians(degrees_a_step)
+    step = np.eye(4)
+    step[:3, :3] = [[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]]
+    step[2, 3] = 1.0
+    poses = [np.eye(4)]
+    for _ in range(steps):
+        poses.append(poses[-1] @ step)
+    return np.stack(poses)
+
+
+def test_total_turn_of_a_right_a_left_and_a_straight_drive_is_exact():
+    right = _turning(30, 3.0)
+    # the camera (x right, y down, z forward) ends facing its first frame's +x: a right turn
+    assert np.allclose(right[-1, :3, 2], [1, 0, 0], atol=1e-12) and right[-1, 0, 3] > 0
+    assert total_turn(right) == pytest.approx(90.0, abs=1e-9)
+    assert np.allclose(relative_yaw_deg(right), 3.0, atol=1e-12)
+    left = _turning(30, -3.0)
+    assert np.allclose(left[-1, :3, 2], [-1, 0, 0], atol=1e-12)
+    assert total_turn(left) == pytest.approx(-90.0, abs=1e-9)
+    assert total_turn(constant_velocity(31)) == 0.0
+    assert total_turn(_turning(36, 10.0)) == pytest.approx(360.0, abs=1e-9)  # summed, not wrapped
+
+
+def test_total_turn_is_alignment_free():
+    right = _turning(30, 3.0)
+    S = rigid(rot("z", 0.4) @ rot("x", -0.2), np.array([5.0, -1.0, 2.0]))
+    S[:3, :3] *= 0.3  # a similarity: rotated, moved and scaled
+    assert total_turn(S @ right) == pytest.approx(90.0, abs=1e-9)
+    scaled = right.copy()
+    scaled[:, :3, 3] *= 4.0  # a monocular prediction at another scale
+    assert total_turn(scaled) == pytest.approx(90.0, abs=1e-9)
+    with pytest.raises(ValueError, match="at least 2 poses"):
+        total_turn(right[:1])
+    with pytest.raises(ValueError, match=r"must be \(N, 4, 4\)"):
+        relative_yaw_deg(right[:, :3])
 
 
 def test_align_checks_its_inputs():

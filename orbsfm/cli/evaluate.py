@@ -53,5 +53,7 @@ def _table(r: dict) -> str:
              f"  Rot. err.    {fmt(r['r_err_deg_per_100m'], ' deg/100m')}",
              f"  RPE trans.   {fmt(r['rpe_trans_m'], ' m')}",
              f"  RPE rot.     {fmt(r['rpe_rot_deg'], ' deg')}",
+             f"  Turn         {r['turn_deg']:+.2f} deg predicted, {r['turn_gt_deg']:+.2f} deg true"
+             f"  (error {fmt(r['turn_error_pct'], ' %')})",
              f"  segments     {r['segments']}" + (f"  ({r['segment_note']})" if r["segment_note"] else "")]
     return "\n".join(lines)

@@ -1,4 +1,4 @@
-"""Trajectories: chaining relative poses, Umeyama alignment, ATE (pure numpy).
+"""Trajectories: chaining relative poses, Umeyama alignment, ATE, total turn (pure numpy).
 
 Convention: poses are (N, 4, 4) camera-to-world; a relative pose T(t->t+1)
 maps points of camera t into camera t+1, and the chain is
@@ -96,3 +96,29 @@ def constant_velocity(n: int) -> np.ndarray:
     out = np.tile(np.eye(4), (n, 1, 1))
     out[:, 2, 3] = np.arange(n, dtype=np.float64)
     return out
+
+
+def relative_yaw_deg(poses: np.ndarray) -> np.ndarray:
+    """(N-1,) yaw in degrees of each relative pose inv(T_t) @ T_{t+1} of (N, 4, 4) poses.
+
+    yaw = atan2(R[0, 2], R[2, 2]) of the relative rotation: the heading change
+    about the camera's y axis (x right, y down, z forward), positive turning right.
+    """
+    poses = np.asarray(poses, dtype=np.float64)
+    if poses.ndim != 3 or poses.shape[1:] != (4, 4):
+        raise ValueError(f"poses must be (N, 4, 4), got {poses.shape}")
+    # the rotation block of inv(T_t) @ T_{t+1} is inv(R_t) @ R_{t+1}; translations do not enter
+    R = np.linalg.inv(poses[:-1, :3, :3]) @ poses[1:, :3, :3]
+    return np.degrees(np.arctan2(R[:, 0, 2], R[:, 2, 2]))
+
+
+def total_turn(poses: np.ndarray) -> float:
+    """Total turn of a trajectory in degrees: the sum of ``relative_yaw_deg`` (positive = right).
+
+    Alignment-free: a global rigid or similarity transform S of the trajectory
+    leaves every inv(S T_t) @ (S T_{t+1}) rotation unchanged. Each step's yaw
+    lies in (-180, 180], so a step of the trajectory must turn less than half a turn.
+    """
+    if len(poses) < 2:
+        raise ValueError(f"a turn needs at least 2 poses, got {len(poses)}")
+    return float(relative_yaw_deg(poses).sum())

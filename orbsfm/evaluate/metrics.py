@@ -16,7 +16,10 @@ prediction aligned (none / scale / 6dof / 7dof Umeyama on positions), then
   rotation angle and translation norm divided by the length; Trans. err. (%)
   and Rot. err. (deg/100m) are means over all segments;
 - RPE: mean translation (m) and rotation (deg) of inv(dGT) dPred over
-  consecutive frames.
+  consecutive frames;
+- total turn: the sum of the yaw of inv(T_t) T_{t+1} over successive evaluated
+  frames, of the prediction and of the ground truth, and their difference in %
+  of the true turn (whether a model learned the turn, not only the speed).
 
 ``precision="devkit"`` reproduces the official C++ ``evaluate_odometry``: path
 lengths accumulated in 32-bit floats, errors computed in 32-bit floats, no
@@ -32,11 +35,12 @@ from typing import Any
 
 import numpy as np
 
-from orbsfm.core.trajectory import ALIGNMENTS, fit_alignment
+from orbsfm.core.trajectory import ALIGNMENTS, fit_alignment, total_turn
 
 LENGTHS_M = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
 STEP_FRAMES = 10
 PRECISIONS = ("double", "devkit")
+MIN_TURN_DEG = 1.0  # below this true turn, a turn error in % of it is not reported
 
 
 @dataclass(frozen=True)
@@ -72,6 +76,10 @@ class Evaluation:
 
     Segment metrics are None (with ``segment_note`` saying why) when no
     segment of the shortest length (100 m by the devkit) fits in the trajectory.
+    ``turn_deg`` and ``turn_gt_deg`` are the total turns (degrees, positive =
+    right) of the prediction and the ground truth over the evaluated frames;
+    ``turn_error_pct`` is 100 |turn - turn_gt| / |turn_gt|, None when the true
+    turn is under ``MIN_TURN_DEG``.
     """
 
     ate_m: float
@@ -79,6 +87,9 @@ class Evaluation:
     r_err_deg_per_100m: float | None
     rpe_trans_m: float
     rpe_rot_deg: float
+    turn_deg: float
+    turn_gt_deg: float
+    turn_error_pct: float | None
     segments: int
     frames: int
     align: str
@@ -273,6 +284,12 @@ def evaluate(gt: np.ndarray, pred: np.ndarray, frames: np.ndarray | None = None,
     rpe_t = float(np.sqrt((rel_err[:, :3, 3] ** 2).sum(axis=1)).mean()) if len(consecutive) else math.nan
     rpe_r = float(np.degrees(_rotation_angle(rel_err)).mean()) if len(consecutive) else math.nan
 
+    # total turn over successive evaluated frames (a gap of missing frames is one step),
+    # from the unaligned poses: relative rotations are alignment-free, as neither a
+    # rigid nor a similarity transform of a whole trajectory changes inv(T_t) T_{t+1}
+    turn, turn_gt = total_turn(pred), total_turn(g)
+    turn_err = 100.0 * abs(turn - turn_gt) / abs(turn_gt) if abs(turn_gt) >= MIN_TURN_DEG else None
+
     # segments run over the ground truth's own frame numbering (its full path length)
     full_gt = base @ gt
     full_pred = np.tile(np.eye(4), (len(gt), 1, 1))
@@ -295,6 +312,7 @@ def evaluate(gt: np.ndarray, pred: np.ndarray, frames: np.ndarray | None = None,
         note = (f"no segment of {min(lengths):g} m or more: the evaluated ground-truth path is "
                 f"{span:.1f} m long")
     return Evaluation(ate_m=ate, t_err_pct=t_pct, r_err_deg_per_100m=r_deg, rpe_trans_m=rpe_t,
-                      rpe_rot_deg=rpe_r, segments=len(seg), frames=len(frames), align=align_mode,
+                      rpe_rot_deg=rpe_r, turn_deg=turn, turn_gt_deg=turn_gt, turn_error_pct=turn_err,
+                      segments=len(seg), frames=len(frames), align=align_mode,
                       precision=precision, scale=scale, segment_note=note, segment_lengths_m=lengths,
                       per_segment=seg)

@@ -26,6 +26,7 @@ from orbsfm.errors import InputError
 
 METRICS = ("ate_m", "t_err_pct", "r_err_deg_per_100m")
 METRIC_NAMES = {"ate_m": "ATE (m)", "t_err_pct": "Trans. err. (%)", "r_err_deg_per_100m": "Rot. err. (deg/100m)"}
+TURNS = ("turn_deg", "turn_gt_deg")  # total turn of the prediction and of the ground truth, degrees (+ = right)
 LAYOUT = {
     "table1": (("method",), ("sequence",)),
     "table2": (("iterations", "selective", "frames"), ("sequence",)),
@@ -48,7 +49,7 @@ class Table:
 
     @property
     def columns(self) -> list[str]:
-        return [*self.row_keys, *self.col_keys, *METRICS, *PROTOCOL]
+        return [*self.row_keys, *self.col_keys, *METRICS, *TURNS, *PROTOCOL]
 
     def to_csv(self) -> str:
         buf = io.StringIO()
@@ -119,11 +120,12 @@ def build_table(spec: Mapping[str, Any]) -> Table:
     rows = []
     for cell in spec["cells"]:
         m = _read_json(cell["metrics"])
-        missing = [k for k in METRICS if k not in m]
+        missing = [k for k in (*METRICS, *TURNS) if k not in m]
         if missing:
-            raise InputError(cell["metrics"], f"no {', '.join(missing)} (not written by orbsfm evaluate?)")
+            raise InputError(cell["metrics"], f"no {', '.join(missing)} "
+                                              "(not written by orbsfm evaluate, or by an older one: re-run it)")
         row = {k: cell[k] for k in (*row_keys, *col_keys)}
-        row.update({k: m[k] for k in METRICS})
+        row.update({k: m[k] for k in (*METRICS, *TURNS)})
         row.update(run=cell.get("run"), adapt_id=cell.get("adapt_id"), align=m.get("align"),
                    precision=m.get("precision"), frames_evaluated=m.get("frames"),
                    segment_lengths_m=" ".join(f"{v:g}" for v in m.get("segment_lengths_m", [])) or None,
@@ -185,20 +187,22 @@ def _row_header(name: str, row: tuple) -> list[str]:
     return [str(row[0])]
 
 
-def _grid(name: str, row_ids: Sequence[tuple], col_ids: Sequence[tuple], value, bold: bool, digits: int = 3) -> str:
+def _grid(name: str, row_ids: Sequence[tuple], col_ids: Sequence[tuple], value, bold: bool, digits: int = 3,
+          metrics: Mapping[str, str] = METRIC_NAMES) -> str:
+    """One line per row and metric (``metrics``: key -> label), one column per column id."""
     heads = ["Iterations", "Selective", "Frames"] if name == "table2" else ["Method"]
     lines = ["| " + " | ".join([*heads, "Metric", *(_col_header(name, c) for c in col_ids)]) + " |",
              "|" + "---|" * (len(heads) + 1 + len(col_ids))]
     best: dict[tuple, float] = {}
     if bold:
-        for metric in METRICS:
+        for metric in metrics:
             for c in col_ids:
                 vals = [value(r, c, metric) for r in row_ids if r[0] not in REFERENCE_METHODS]
                 vals = [v for v in vals if v is not None and not math.isnan(v)]
                 if vals:
                     best[(metric, c)] = min(vals)
     for r in row_ids:
-        for i, metric in enumerate(METRICS):
+        for i, metric in enumerate(metrics):
             cells = []
             for c in col_ids:
                 v = value(r, c, metric)
@@ -207,7 +211,7 @@ def _grid(name: str, row_ids: Sequence[tuple], col_ids: Sequence[tuple], value, 
                     text = f"**{text}**"
                 cells.append(text)
             head = _row_header(name, r) if i == 0 else [""] * len(heads)
-            lines.append("| " + " | ".join([*head, METRIC_NAMES[metric], *cells]) + " |")
+            lines.append("| " + " | ".join([*head, metrics[metric], *cells]) + " |")
     return "\n".join(lines)
 
 
@@ -215,8 +219,45 @@ TITLES = {"table1": "Table I: KITTI odometry", "table2": "Table II: SOA ablation
           "table3": "Table III: generalisation to vKITTI2"}
 
 
+def _turn_text(table: Table, row: tuple, col: tuple) -> str:
+    """``predicted / true`` total turn of one cell, degrees with a sign (+ = right)."""
+    turn, true = table.cell(row, col, "turn_deg"), table.cell(row, col, "turn_gt_deg")
+    if turn is None and true is None:
+        return "n/a"
+
+    def fmt(v: float | None) -> str:
+        return "n/a" if v is None else f"{v:+.1f}"
+
+    return f"{fmt(turn)} / {fmt(true)}"
+
+
+def _difference(table: Table, ptab: Mapping[tuple, Mapping[tuple, Mapping[str, float]]],
+                paper: Mapping[str, Any]) -> list[str]:
+    """The section "Ours minus the paper's": each of our rows less its counterpart in the paper's table."""
+    name, rows, cols = table.name, table.row_ids, table.col_ids
+    if name == "table2":
+        pairs = [(r, r) for r in rows if r in ptab]
+    else:
+        names = paper_counterparts(name, paper)
+        pairs = [(r, (names[r[0]],)) for r in rows if r[0] in names and (names[r[0]],) in ptab]
+    common = [c for c in cols if any(c in ptab[p] for _, p in pairs)]
+    if not (pairs and common):
+        return ["## Ours minus the paper's", "", "No cell of this table has a counterpart in the paper's.", ""]
+
+    def diff(r, c, m, lookup=dict(pairs)):
+        ours, theirs = table.cell(r, c, m), ptab[lookup[r]].get(c, {}).get(m)
+        if ours is None or theirs is None:
+            return "n/a"
+        return f"{ours - theirs:+.2f}"
+
+    label = "" if name == "table2" else " (ours -> the paper's row: " + ", ".join(
+        f"{r[0]} -> {p[0]}" for r, p in pairs) + ")"
+    return ["## Ours minus the paper's" + label, "", _grid(name, [r for r, _ in pairs], common, diff, bold=False), ""]
+
+
 def to_markdown(table: Table, paper: Mapping[str, Any] | None, synthetic: bool) -> str:
-    """The table in the paper's layout (best in bold), the paper's values, and ours minus the paper's."""
+    """The table in the paper's layout (best in bold), each cell's total turn, the paper's values,
+    and ours minus the paper's (not on synthetic data, whose routes are not the paper's)."""
     name = table.name
     rows, cols = table.row_ids, table.col_ids
     proto = table.rows[0] if table.rows else {}
@@ -229,32 +270,25 @@ def to_markdown(table: Table, paper: Mapping[str, Any] | None, synthetic: bool) 
            f"the provenance of every row is in `{name}.provenance.json` (`orbsfm audit`).", ""]
     if synthetic:
         out += ["> **Synthetic data** (the embedded default world): sequences share only their names "
-                "with the paper's, so the paper's values below are for reading beside, and their "
-                "difference is not a comparison.", ""]
+                "with the paper's, so the paper's values below are for reading beside only, and no "
+                "difference from them is shown.", ""]
     out += [_grid(name, rows, cols, lambda r, c, m: table.cell(r, c, m), bold=True), ""]
+    out += ["## Total turn (degrees, predicted / true)", "",
+            "The sum of each step's yaw, positive turning right, over the evaluated frames "
+            "(no alignment needed: relative rotations do not depend on it); "
+            "a model can match the speed and miss the turn.", "",
+            _grid(name, rows, cols, lambda r, c, m: _turn_text(table, r, c), bold=False,
+                  metrics={"turn": "Turn (deg)"}), ""]
     if paper:
         ptab = paper_table(name, paper)
         if ptab:
             pcols = list(dict.fromkeys(c for v in ptab.values() for c in v))
             out += ["## The paper's values", "",
                     _grid(name, list(ptab), pcols, lambda r, c, m: ptab[r].get(c, {}).get(m), bold=True, digits=2), ""]
-            if name == "table2":
-                pairs = [(r, r) for r in rows if r in ptab]
+            if synthetic:
+                out += ["No difference between ours and the paper's is shown: the synthetic sequences share "
+                        "only their names with KITTI's, and a difference between unrelated routes is not "
+                        "a number to read.", ""]
             else:
-                names = paper_counterparts(name, paper)
-                pairs = [(r, (names[r[0]],)) for r in rows if r[0] in names and (names[r[0]],) in ptab]
-            common = [c for c in cols if any(c in ptab[p] for _, p in pairs)]
-            if pairs and common:
-                def diff(r, c, m, lookup=dict(pairs)):
-                    ours, theirs = table.cell(r, c, m), ptab[lookup[r]].get(c, {}).get(m)
-                    if ours is None or theirs is None:
-                        return "n/a"
-                    return f"{ours - theirs:+.2f}"
-
-                label = "" if name == "table2" else " (ours -> the paper's row: " + ", ".join(
-                    f"{r[0]} -> {p[0]}" for r, p in pairs) + ")"
-                out += ["## Ours minus the paper's" + label, "",
-                        _grid(name, [r for r, _ in pairs], common, diff, bold=False), ""]
-            else:
-                out += ["## Ours minus the paper's", "", "No cell of this table has a counterpart in the paper's.", ""]
+                out += _difference(table, ptab, paper)
     return "\n".join(out)
