@@ -9,13 +9,18 @@
 synthetic:
   root: data/synthetic
   seed: 0
-  native_size: [1242, 375]        # KITTI's rectified size (width, height)
+  # Half KITTI's rectified 1242x375: the same field of view, rendered 2.6x faster,
+  # still 4.9 x 2.9 native pixels per stored pixel at 128x64.
+  native_size: [621, 188]
   kitti_raw:
     date: "2011_09_26"
     # 0002 is one of the 28 Eigen test drives: rendered like a download, and
-    # left out of training by the split, as on real KITTI.
-    drives: ["0001", "0002", "0005", "0011", "0014"]
-    frames: 100                   # a full stop to remove, and a 70-90 degree turn (60 frames: no turn)
+    # left out of training by the split, as on real KITTI. Many short drives, not
+    # a few long ones: each starts 8-30 m before an intersection and turns there
+    # (left or right by its seed), so the training set holds 16 turns, not 4.
+    drives: ["0001", "0002", "0005", "0011", "0014", "0015", "0017", "0018", "0019",
+             "0022", "0028", "0032", "0035", "0039", "0051", "0057", "0060"]
+    frames: 50                    # 5 s: the approach and the turn (>= 60 frames add a full stop)
   kitti_odometry:
     sequences: ["00", "01"]
     frames: 100                   # 100 frames: a turn, speed changes and a full stop
@@ -28,7 +33,7 @@ datasets:
   kitti_raw:
     root: data/synthetic/kitti_raw
     drives: auto                  # auto = every drive found under root (or listed by `synthetic`)
-    cameras: ["02", "03"]
+    cameras: ["02"]               # one camera: 03 repeats 02's motion at twice the rendering
     test_scenes: config/splits/eigen_test_scenes.txt
     static_frames: null           # a list like SfMLearner's static_frames.txt, or null for the OXTS rule
     min_speed_mps: 1.0            # OXTS rule: drop frames travelled at less than this speed
@@ -72,25 +77,34 @@ orb:
 
 # Training runs (paper sections III-A..D). Each run = `defaults` updated by its
 # own entry; models/{run}/ gets the checkpoints, the loss log and the resolved
-# options. The synthetic default trains small models briefly.
+# options. The synthetic default trains quarter-width networks for 300 steps,
+# about 2 minutes a run on one core (docs/BENCHMARKS.md, "Learning in minutes",
+# has the learning curves behind each value); config/kitti.yaml keeps the paper's.
 training:
   defaults:
     depth_encoder: 18
-    iterations: 100
+    depth_width: 0.25             # ResNet-18 BasicBlocks at 16-128 channels, decoder 4-64
+    pose_width: 0.25              # the same for every PoseNet encoder, attention (32 wide, 8 heads) and decoder
+    pose_scale: [0.05, 0.1]       # [translation, rotation] output factors (SC-SfMLearner: 0.01 both):
+                                  # a turn costs the network as little as the sideways step it resembles
+    loss_scales: 4                # photometric loss at 128x64 .. 16x8: large image motion seen small
+    iterations: 300
     batch_size: 4
-    lr: 1.0e-4
+    lr: 1.0e-3                    # 10x the paper's, for small networks and a short run
+    warmup: 50                    # linear warm-up steps, then constant
     seed: 0
     flip: true
-    weights: {photometric: 1.0, smoothness: 0.1, geometry: 0.5}
+    weights: {photometric: 1.0, smoothness: 0.01, geometry: 0.1}
     densify: {flag_value: 1.0, rounding: round, collisions: max_response}
     val_every: 100
     val_snippets: 32
-    checkpoint_every: 50
-    num_workers: 2
+    checkpoint_every: 100
+    num_workers: 0                # a worker process costs more than it saves at 128x64
     amp: false
     pretrained: null
   runs:
     baseline: {posenet: baseline}
+    concat: {posenet: concat}
     attention: {posenet: attention}
 
 # Test time (paper section III-E). Every run predicts every test sequence
@@ -114,7 +128,7 @@ evaluation:
 tables:
   paper: config/paper_tables.yaml
   table1:                         # KITTI odometry sequences (here: the synthetic ones)
-    methods: [baseline/none, baseline/soa, attention/none, attention/soa]
+    methods: [baseline/none, baseline/soa, concat/none, concat/soa, attention/none, attention/soa]
     constant_velocity: true       # the straight-line guess every method must beat
     external: {}                  # label: folder of NN.txt pose files (another method's results)
   table2:                         # SOA ablation of one run (paper: attention on 07 and 09)
@@ -138,3 +152,8 @@ figures:
     sequences: [kitti_odometry/00]
     frames: [30, 70]              # overlays on frames n (paper Fig. 4)
     intervals: [1, 2, 4, 8]       # frame-interval study: frames n and n + k (paper Fig. 5)
+
+# Two single-threaded trainings side by side use 2 cores better than one
+# two-threaded training after another (small networks scale poorly across threads).
+resources:
+  train: {threads: 1}

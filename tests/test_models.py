@@ -256,3 +256,54 @@ def test_depthnet_eval_mode_is_deterministic(depth18):
     x = torch.randn(1, 3, 64, 128)
     with torch.no_grad():
         assert torch.equal(depth18(x), depth18(x.clone()))
+
+
+# ------------------------------------------------- the synthetic default's options
+
+def test_width_scales_every_channel_count_and_keeps_torchvision_names():
+    full, quarter = resnet_encoder(18, 6), resnet_encoder(18, 6, width=0.25)
+    assert full.num_ch_enc == [64, 64, 128, 256, 512]
+    assert quarter.num_ch_enc == [16, 16, 32, 64, 128]
+    assert [k for k in quarter.state_dict()] == [k for k in full.state_dict()]
+    feats = quarter(torch.randn(2, 6, 64, 128))
+    assert [tuple(f.shape[1:]) for f in feats] == [(16, 32, 64), (16, 16, 32), (32, 8, 16), (64, 4, 8), (128, 2, 4)]
+    n_full = sum(p.numel() for p in full.parameters())
+    n_quarter = sum(p.numel() for p in quarter.parameters())
+    assert 14 < n_full / n_quarter < 17  # conv weights scale with width^2 (the 6-channel conv1 with width)
+    depth = DepthNet(18, width=0.25)
+    assert depth.decoder.num_ch_dec == [4, 8, 16, 32, 64]
+    assert depth(torch.randn(1, 3, 64, 128)).shape == (1, 1, 64, 128)
+    with pytest.raises(ValueError, match="width"):
+        resnet_encoder(50, 3, width=0.5)
+    with pytest.raises(ValueError, match="width"):
+        resnet_encoder(18, 3, width=0.3)  # 64 * 0.3 is not whole
+
+
+@pytest.mark.parametrize("kind", ["baseline", "concat", "attention"])
+def test_antisymmetric_posenet_negates_for_swapped_frames_and_is_still_for_equal_ones(kind):
+    torch.manual_seed(0)
+    net = make_posenet(kind, width=0.25, antisymmetric=True).eval()
+    rgb, orb = _inputs(2, 64, 128)
+    swap = lambda x: torch.cat([x[:, x.shape[1] // 2:], x[:, : x.shape[1] // 2]], 1)
+    with torch.no_grad():
+        fwd, rev = net(rgb, orb), net(swap(rgb), swap(orb))
+        still = net(torch.cat([rgb[:, :3]] * 2, 1), torch.cat([orb[:, :33]] * 2, 1))
+    assert fwd.abs().max() > 1e-6
+    torch.testing.assert_close(rev, -fwd, rtol=0, atol=1e-7)
+    assert still.abs().max() <= 1e-7
+    plain = make_posenet(kind, width=0.25).eval()
+    plain.load_state_dict(net.state_dict())  # the option adds no parameters
+    with torch.no_grad():
+        assert not torch.allclose(plain(rgb, orb), fwd)
+
+
+def test_pose_scale_multiplies_translation_and_rotation_apart():
+    torch.manual_seed(0)
+    a = make_posenet("baseline", width=0.25).eval()
+    b = make_posenet("baseline", width=0.25, scale=(0.05, 0.1)).eval()
+    b.load_state_dict(a.state_dict())
+    rgb, _ = _inputs(2, 64, 128)
+    with torch.no_grad():
+        pa, pb = a(rgb), b(rgb)
+    torch.testing.assert_close(pb[:, :3], 5 * pa[:, :3])
+    torch.testing.assert_close(pb[:, 3:], 10 * pa[:, 3:])

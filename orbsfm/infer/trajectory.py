@@ -32,15 +32,13 @@ class Prediction:
 
 def load_networks(checkpoint: str | Path, device: str | torch.device = "cpu"):
     """(depth_net, pose_net, options) of an orbsfm checkpoint (``weights_only`` load)."""
-    from orbsfm.models.depth import DepthNet
-    from orbsfm.models.pose import make_posenet
+    from orbsfm.models.build import build_networks
     from orbsfm.train.checkpoint import load_checkpoint
     from orbsfm.train.options import RunOptions
 
     state = load_checkpoint(checkpoint)
     opt = RunOptions.from_mapping(state["options"])
-    depth_net = DepthNet(opt.depth_encoder)
-    pose_net = make_posenet(opt.posenet)
+    depth_net, pose_net = build_networks(opt)
     depth_net.load_state_dict(state["depth_net"])
     pose_net.load_state_dict(state["pose_net"])
     return depth_net.to(device), pose_net.to(device), opt

@@ -52,14 +52,16 @@ class DepthDecoder(nn.Module):
 
     Args:
         num_ch_enc: channels of the 5 encoder maps.
+        width: multiplier of the decoder channels ``(16, 32, 64, 128, 256)``
+            (at least 1 channel each).
     """
 
-    def __init__(self, num_ch_enc: list[int]) -> None:
+    def __init__(self, num_ch_enc: list[int], width: float = 1.0) -> None:
         super().__init__()
         if len(num_ch_enc) != 5:
             raise ValueError(f"num_ch_enc must list 5 channel counts, got {num_ch_enc!r}")
         self.num_ch_enc = list(num_ch_enc)
-        self.num_ch_dec = list(DECODER_CHANNELS)
+        self.num_ch_dec = [max(1, int(c * width)) for c in DECODER_CHANNELS]
         upconv0, upconv1 = [], []
         for i in range(5):  # index i = decoder stage i (stage 4 runs first)
             c_in = self.num_ch_enc[-1] if i == 4 else self.num_ch_dec[i + 1]
@@ -103,14 +105,16 @@ class DepthNet(nn.Module):
         depth: ResNet depth of the encoder, 50 (paper) or 18.
         pretrained_path: local torchvision ResNet state dict of that depth for
             ImageNet initialisation (see :func:`orbsfm.models.encoders.resnet_encoder`).
+        width: channel multiplier of encoder (ResNet-18 only) and decoder; 1.0
+            is the paper's network.
     """
 
-    def __init__(self, depth: int = 50, pretrained_path: str | Path | None = None) -> None:
+    def __init__(self, depth: int = 50, pretrained_path: str | Path | None = None, width: float = 1.0) -> None:
         super().__init__()
         if depth not in (18, 50):
             raise ValueError(f"DepthNet depth must be 18 or 50, got {depth!r}")
-        self.encoder = resnet_encoder(depth, 3, pretrained_path)
-        self.decoder = DepthDecoder(self.encoder.num_ch_enc)
+        self.encoder = resnet_encoder(depth, 3, pretrained_path, width=width)
+        self.decoder = DepthDecoder(self.encoder.num_ch_enc, width=width)
 
     def forward(self, x: torch.Tensor, all_scales: bool = False) -> torch.Tensor | list[torch.Tensor]:
         """Disparity of an image.

@@ -29,6 +29,40 @@ _RESNETS = {
 }
 
 
+_BLOCKS = {18: (2, 2, 2, 2), 34: (3, 4, 6, 3)}  # BasicBlocks per layer
+
+
+def _narrow_resnet(blocks: tuple[int, ...], base: int) -> nn.Module:
+    """torchvision's BasicBlock ResNet with ``base`` channels in place of 64.
+
+    torchvision's ``ResNet`` fixes 64 channels, so the stack is assembled here
+    from its own ``BasicBlock`` with the same module names and initialisation.
+    """
+    from torchvision.models.resnet import BasicBlock, conv1x1
+
+    net = nn.Module()
+    net.conv1 = nn.Conv2d(3, base, kernel_size=7, stride=2, padding=3, bias=False)
+    net.bn1 = nn.BatchNorm2d(base)
+    net.relu = nn.ReLU(inplace=True)
+    net.maxpool = nn.MaxPool2d(kernel_size=3, stride=2, padding=1)
+    inplanes = base
+    for i, n in enumerate(blocks):
+        planes, stride = base * 2**i, 1 if i == 0 else 2
+        down = None
+        if stride != 1 or inplanes != planes:
+            down = nn.Sequential(conv1x1(inplanes, planes, stride), nn.BatchNorm2d(planes))
+        layer = [BasicBlock(inplanes, planes, stride, down)] + [BasicBlock(planes, planes) for _ in range(n - 1)]
+        setattr(net, f"layer{i + 1}", nn.Sequential(*layer))
+        inplanes = planes
+    for m in net.modules():  # torchvision ResNet.__init__'s initialisation
+        if isinstance(m, nn.Conv2d):
+            nn.init.kaiming_normal_(m.weight, mode="fan_out", nonlinearity="relu")
+        elif isinstance(m, nn.BatchNorm2d):
+            nn.init.constant_(m.weight, 1)
+            nn.init.constant_(m.bias, 0)
+    return net
+
+
 class ResNetEncoder(nn.Module):
     """A torchvision ResNet without ``avgpool``/``fc``, returning 5 feature maps.
 
@@ -38,27 +72,37 @@ class ResNetEncoder(nn.Module):
     Args:
         depth: 18, 34, 50, 101 or 152.
         in_channels: channels of the input (3 per stacked RGB frame).
+        width: channel multiplier of the ResNet-18/34 BasicBlock stack; 1.0 is
+            torchvision's network, 0.25 gives channels 16-128 (the synthetic
+            default's, a quarter of the cost per pixel squared).
 
     Attributes:
         num_ch_enc: channels of the 5 outputs, ``[64, 64, 128, 256, 512]`` for
-            ResNet-18/34, ``[64, 256, 512, 1024, 2048]`` for ResNet-50/101/152.
+            ResNet-18/34, ``[64, 256, 512, 1024, 2048]`` for ResNet-50/101/152,
+            times ``width``.
     """
 
-    def __init__(self, depth: int, in_channels: int) -> None:
+    def __init__(self, depth: int, in_channels: int, width: float = 1.0) -> None:
         super().__init__()
         if depth not in _RESNETS:
             raise ValueError(f"ResNet depth must be one of {sorted(_RESNETS)}, got {depth!r}")
         if not isinstance(in_channels, int) or in_channels < 1:
             raise ValueError(f"in_channels must be a positive int, got {in_channels!r}")
+        if width != 1.0 and (depth not in (18, 34) or not 0 < width <= 1 or round(64 * width) != 64 * width):
+            raise ValueError(f"width must be in (0, 1] with 64 * width whole, and only for ResNet-18/34; "
+                             f"got width {width!r} for ResNet-{depth}")
         name, num_ch_enc = _RESNETS[depth]
-        net = getattr(torchvision.models, name)(weights=None)
+        base = int(64 * width)
+        net = (getattr(torchvision.models, name)(weights=None) if width == 1.0
+               else _narrow_resnet(_BLOCKS[depth], base))
         if in_channels != 3:
-            conv1 = nn.Conv2d(in_channels, 64, kernel_size=7, stride=2, padding=3, bias=False)
+            conv1 = nn.Conv2d(in_channels, base, kernel_size=7, stride=2, padding=3, bias=False)
             nn.init.kaiming_normal_(conv1.weight, mode="fan_out", nonlinearity="relu")  # torchvision's init
             net.conv1 = conv1
         self.depth = depth
         self.in_channels = in_channels
-        self.num_ch_enc = list(num_ch_enc)
+        self.width = width
+        self.num_ch_enc = [int(c * width) for c in num_ch_enc]
         self.conv1 = net.conv1
         self.bn1 = net.bn1
         self.relu = net.relu
@@ -144,7 +188,8 @@ def load_imagenet(encoder: ResNetEncoder, path: str | Path) -> None:
     encoder.load_state_dict(state)
 
 
-def resnet_encoder(depth: int, in_channels: int, pretrained_path: str | Path | None = None) -> ResNetEncoder:
+def resnet_encoder(depth: int, in_channels: int, pretrained_path: str | Path | None = None,
+                   width: float = 1.0) -> ResNetEncoder:
     """A :class:`ResNetEncoder`, optionally ImageNet-initialised from a local file.
 
     Args:
@@ -155,10 +200,15 @@ def resnet_encoder(depth: int, in_channels: int, pretrained_path: str | Path | N
             ``torch.load(path, weights_only=True)``; None keeps torchvision's
             random initialisation.
 
+        width: channel multiplier (see :class:`ResNetEncoder`); ImageNet
+            weights exist only for 1.0.
+
     Returns:
         the encoder; ``forward(x: (B, in_channels, H, W))`` returns 5 maps.
     """
-    encoder = ResNetEncoder(depth, in_channels)
+    if pretrained_path is not None and width != 1.0:
+        raise ValueError(f"ImageNet weights fit width 1.0 only, got width {width} with {pretrained_path}")
+    encoder = ResNetEncoder(depth, in_channels, width)
     if pretrained_path is not None:
         load_imagenet(encoder, pretrained_path)
     return encoder

@@ -47,18 +47,26 @@ class PoseDecoder(nn.Module):
     Args:
         num_inputs: number of feature maps the forward takes.
         in_channels: channels of each map (512 for ResNet-18).
+        hidden: channels of the hidden convs (256 in SC-SfMLearner).
+        scale: (translation, rotation) factors on the output, 0.01 both in
+            SC-SfMLearner. A larger rotation factor makes a turn as cheap to
+            express at initialisation as the sideways step it resembles.
     """
 
-    def __init__(self, num_inputs: int = 1, in_channels: int = 512) -> None:
+    def __init__(self, num_inputs: int = 1, in_channels: int = 512, hidden: int = 256,
+                 scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), antisymmetric: bool = False,
+                 mirror: bool = False) -> None:
         super().__init__()
+        self.antisymmetric, self.mirror = antisymmetric, mirror
         if num_inputs < 1:
             raise ValueError(f"num_inputs must be >= 1, got {num_inputs}")
         self.num_inputs = num_inputs
         self.in_channels = in_channels
-        self.squeeze = nn.ModuleList([nn.Conv2d(in_channels, 256, kernel_size=1) for _ in range(num_inputs)])
-        self.pose0 = nn.Conv2d(256 * num_inputs, 256, kernel_size=3, padding=1)
-        self.pose1 = nn.Conv2d(256, 256, kernel_size=3, padding=1)
-        self.pose2 = nn.Conv2d(256, 6, kernel_size=1)
+        self.register_buffer("scale", torch.tensor([scale[0]] * 3 + [scale[1]] * 3), persistent=False)
+        self.squeeze = nn.ModuleList([nn.Conv2d(in_channels, hidden, kernel_size=1) for _ in range(num_inputs)])
+        self.pose0 = nn.Conv2d(hidden * num_inputs, hidden, kernel_size=3, padding=1)
+        self.pose1 = nn.Conv2d(hidden, hidden, kernel_size=3, padding=1)
+        self.pose2 = nn.Conv2d(hidden, 6, kernel_size=1)
         self.relu = nn.ReLU()
 
     def forward(self, features: Sequence[torch.Tensor]) -> torch.Tensor:
@@ -68,7 +76,7 @@ class PoseDecoder(nn.Module):
             features: ``num_inputs`` maps, each (B, in_channels, h, w), same shape.
 
         Returns:
-            (B, 6) = 0.01 * spatial mean of the last conv: [tx, ty, tz, rx, ry, rz].
+            (B, 6) = ``scale`` * spatial mean of the last conv: [tx, ty, tz, rx, ry, rz].
         """
         if len(features) != self.num_inputs:
             raise ValueError(f"PoseDecoder expects {self.num_inputs} feature maps, got {len(features)}")
@@ -83,7 +91,7 @@ class PoseDecoder(nn.Module):
         x = self.relu(self.pose0(x))
         x = self.relu(self.pose1(x))
         x = self.pose2(x)
-        return POSE_SCALE * x.mean(dim=(2, 3))
+        return self.scale * x.mean(dim=(2, 3))
 
 
 def _check_pair(name: str, x: torch.Tensor, channels: int, what: str) -> None:
@@ -99,20 +107,80 @@ def _check_same_size(name: str, rgb_pair: torch.Tensor, orb_pair: torch.Tensor) 
         )
 
 
-class PoseNetBaseline(nn.Module):
+def _both_orders(core, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
+    """``core`` on the pairs as given and with their two frames swapped, in one batch.
+
+    Returns (forward (B, ...), swapped (B, ...)) of whatever ``core`` returns.
+    """
+    swap = lambda x: torch.cat([x[:, x.shape[1] // 2:], x[:, : x.shape[1] // 2]], 1)
+    orb2 = None if orb_pair is None else torch.cat([orb_pair, swap(orb_pair)])
+    out = core(torch.cat([rgb_pair, swap(rgb_pair)]), orb2)
+    return out.chunk(2)
+
+
+# sign of [tx, ty, tz, rx, ry, rz] under a left-right mirror M = diag(-1, 1, 1) of
+# the camera: M t, and M R M = Rx(rx) Ry(-ry) Rz(-rz) for R = Rx(rx) Ry(ry) Rz(rz)
+MIRROR_SIGNS = (-1.0, 1.0, 1.0, 1.0, -1.0, -1.0)
+
+
+class _PoseNet(nn.Module):
+    """What the three PoseNets share: ``antisymmetric`` makes a network's
+    output for (s, t) exactly minus its output for (t, s); ``mirror`` makes
+    the output for mirrored frames exactly the mirrored motion.
+
+    With ``antisymmetric``, ``pose(t, s) = (g(t, s) - g(s, t)) / 2`` for the
+    network g: two identical frames give exactly no motion, and a bias that
+    the frames' appearance alone would add (the same for both orders) cancels.
+    The negated vector is the inverse motion up to the rotation of t by R
+    (degrees per frame), so the trainer may use it for the reverse pair.
+    """
+
+    With ``mirror``, ``pose = (g(x) + S g(mirror(x))) / 2`` with ``S`` =
+    :data:`MIRROR_SIGNS`: a left turn and a right turn are one thing learned
+    twice, and a sideways or turning bias the network may hold cancels. The
+    mirror is about the image centre, not the principal point (half a pixel
+    apart at 128x64 here).
+    """
+
+    antisymmetric = False
+    mirror = False
+
+    def _pose(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
+        raise NotImplementedError
+
+    def _output(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
+        if not self.mirror:
+            return self._ordered(rgb_pair, orb_pair)
+        orb2 = None if orb_pair is None else torch.cat([orb_pair, orb_pair.flip(-1)])
+        plain, mirrored = self._ordered(torch.cat([rgb_pair, rgb_pair.flip(-1)]), orb2).chunk(2)
+        return (plain + mirrored * plain.new_tensor(MIRROR_SIGNS)) / 2
+
+    def _ordered(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
+        if not self.antisymmetric:
+            return self._pose(rgb_pair, orb_pair)
+        fwd, rev = _both_orders(self._pose, rgb_pair, orb_pair)
+        return (fwd - rev) / 2
+
+
+class PoseNetBaseline(_PoseNet):
     """SC-SfMLearner's PoseResNet: ResNet-18 on two stacked RGB frames.
 
     Args:
         pretrained_path: local torchvision ResNet-18 state dict; conv1 is tiled
             to 6 channels and halved.
+        width: channel multiplier of encoder and decoder (1.0: the paper's).
     """
 
     uses_orb = False
 
-    def __init__(self, pretrained_path: str | Path | None = None) -> None:
+    def __init__(self, pretrained_path: str | Path | None = None, width: float = 1.0,
+                 scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), antisymmetric: bool = False,
+                 mirror: bool = False) -> None:
         super().__init__()
-        self.encoder = resnet_encoder(18, 2 * RGB_CHANNELS, pretrained_path)
-        self.decoder = PoseDecoder(num_inputs=1, in_channels=self.encoder.num_ch_enc[-1])
+        self.antisymmetric, self.mirror = antisymmetric, mirror
+        self.encoder = resnet_encoder(18, 2 * RGB_CHANNELS, pretrained_path, width=width)
+        self.decoder = PoseDecoder(num_inputs=1, in_channels=self.encoder.num_ch_enc[-1], hidden=int(256 * width),
+                                   scale=scale)
 
     def forward(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None = None) -> torch.Tensor:
         """Relative pose of the pair.
@@ -125,10 +193,13 @@ class PoseNetBaseline(nn.Module):
             (B, 6) = [tx, ty, tz, rx, ry, rz].
         """
         _check_pair("PoseNetBaseline", rgb_pair, 2 * RGB_CHANNELS, "rgb_pair")
+        return self._output(rgb_pair, None)
+
+    def _pose(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
         return self.decoder([self.encoder(rgb_pair)[-1]])
 
 
-class PoseNetConcat(nn.Module):
+class PoseNetConcat(_PoseNet):
     """ResNet-18 on RGB and ORB of both frames stacked as 72 input channels.
 
     Channel order: ``[rgb_t (3), rgb_s (3), orb_t (33), orb_s (33)]``.
@@ -136,15 +207,20 @@ class PoseNetConcat(nn.Module):
     Args:
         pretrained_path: local torchvision ResNet-18 state dict; conv1 is tiled
             to 72 channels and divided by 24.
+        width: channel multiplier of encoder and decoder (1.0: the paper's).
     """
 
     uses_orb = True
     in_channels = 2 * RGB_CHANNELS + 2 * ORB_CHANNELS
 
-    def __init__(self, pretrained_path: str | Path | None = None) -> None:
+    def __init__(self, pretrained_path: str | Path | None = None, width: float = 1.0,
+                 scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), antisymmetric: bool = False,
+                 mirror: bool = False) -> None:
         super().__init__()
-        self.encoder = resnet_encoder(18, self.in_channels, pretrained_path)
-        self.decoder = PoseDecoder(num_inputs=1, in_channels=self.encoder.num_ch_enc[-1])
+        self.antisymmetric, self.mirror = antisymmetric, mirror
+        self.encoder = resnet_encoder(18, self.in_channels, pretrained_path, width=width)
+        self.decoder = PoseDecoder(num_inputs=1, in_channels=self.encoder.num_ch_enc[-1], hidden=int(256 * width),
+                                   scale=scale)
 
     def forward(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor) -> torch.Tensor:
         """Relative pose of the pair.
@@ -159,6 +235,9 @@ class PoseNetConcat(nn.Module):
         _check_pair("PoseNetConcat", rgb_pair, 2 * RGB_CHANNELS, "rgb_pair")
         _check_pair("PoseNetConcat", orb_pair, 2 * ORB_CHANNELS, "orb_pair")
         _check_same_size("PoseNetConcat", rgb_pair, orb_pair)
+        return self._output(rgb_pair, orb_pair)
+
+    def _pose(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
         x = torch.cat([rgb_pair, orb_pair], dim=1)  # (B, 72, H, W)
         return self.decoder([self.encoder(x)[-1]])
 
@@ -224,7 +303,7 @@ class CrossAttention(nn.Module):
         return self.expand(out), weights
 
 
-class PoseNetAttention(nn.Module):
+class PoseNetAttention(_PoseNet):
     """ORB-SfMLearner's pose network: RGB and ORB encoders joined by cross-attention.
 
     RGB ResNet-18 (6 ch) and ORB ResNet-18 (66 ch); :class:`CrossAttention` on
@@ -234,17 +313,22 @@ class PoseNetAttention(nn.Module):
     Args:
         pretrained_path: local torchvision ResNet-18 state dict for both
             encoders (conv1 tiled and divided by 2 and by 22).
+        width: channel multiplier of encoders, attention width (128) and decoder
+            (1.0: the paper's); the 8 heads stay.
     """
 
     uses_orb = True
 
-    def __init__(self, pretrained_path: str | Path | None = None) -> None:
+    def __init__(self, pretrained_path: str | Path | None = None, width: float = 1.0,
+                 scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), antisymmetric: bool = False,
+                 mirror: bool = False) -> None:
         super().__init__()
-        self.rgb_encoder = resnet_encoder(18, 2 * RGB_CHANNELS, pretrained_path)
-        self.orb_encoder = resnet_encoder(18, 2 * ORB_CHANNELS, pretrained_path)
+        self.antisymmetric, self.mirror = antisymmetric, mirror
+        self.rgb_encoder = resnet_encoder(18, 2 * RGB_CHANNELS, pretrained_path, width=width)
+        self.orb_encoder = resnet_encoder(18, 2 * ORB_CHANNELS, pretrained_path, width=width)
         c = self.rgb_encoder.num_ch_enc[-1]
-        self.attention = CrossAttention(channels=c, dim=128, heads=8)
-        self.decoder = PoseDecoder(num_inputs=2, in_channels=c)
+        self.attention = CrossAttention(channels=c, dim=int(128 * width), heads=8)
+        self.decoder = PoseDecoder(num_inputs=2, in_channels=c, hidden=int(256 * width), scale=scale)
 
     def forward(
         self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor, return_attention: bool = False
@@ -264,26 +348,44 @@ class PoseNetAttention(nn.Module):
         _check_pair("PoseNetAttention", rgb_pair, 2 * RGB_CHANNELS, "rgb_pair")
         _check_pair("PoseNetAttention", orb_pair, 2 * ORB_CHANNELS, "orb_pair")
         _check_same_size("PoseNetAttention", rgb_pair, orb_pair)
+        if not return_attention:
+            return self._output(rgb_pair, orb_pair)
+        pose = self._output(rgb_pair, orb_pair)
+        weights = self._attend(rgb_pair, orb_pair)[2]
+        return pose, weights
+
+    def _attend(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor) -> tuple[torch.Tensor, ...]:
         f_rgb = self.rgb_encoder(rgb_pair)[-1]
         f_orb = self.orb_encoder(orb_pair)[-1]
         attended, weights = self.attention(f_orb, f_rgb)
-        pose = self.decoder([f_rgb, attended])
+        return f_rgb, attended, weights
+
+    def _pose(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
+        f_rgb, attended, _ = self._attend(rgb_pair, orb_pair)
+        return self.decoder([f_rgb, attended])
         return (pose, weights) if return_attention else pose
 
 
 POSENETS = {"baseline": PoseNetBaseline, "concat": PoseNetConcat, "attention": PoseNetAttention}
 
 
-def make_posenet(kind: str, pretrained_path: str | Path | None = None) -> nn.Module:
+def make_posenet(kind: str, pretrained_path: str | Path | None = None, width: float = 1.0,
+                 scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), antisymmetric: bool = False,
+                 mirror: bool = False) -> nn.Module:
     """The pose network named ``kind``.
 
     Args:
         kind: "baseline", "concat" or "attention".
         pretrained_path: local torchvision ResNet-18 state dict, or None.
+        width: channel multiplier (1.0: the paper's networks).
+        scale: (translation, rotation) output factors (see :class:`PoseDecoder`).
+        antisymmetric: pose(s, t) = -pose(t, s) by construction (see :class:`_PoseNet`).
+        mirror: pose of mirrored frames = mirrored pose, by construction.
 
     Returns:
         the network; ``net(rgb_pair (B, 6, H, W), orb_pair (B, 66, H, W)) -> (B, 6)``.
     """
     if kind not in POSENETS:
         raise ValueError(f"pose network kind must be one of {sorted(POSENETS)}, got {kind!r}")
-    return POSENETS[kind](pretrained_path=pretrained_path)
+    return POSENETS[kind](pretrained_path=pretrained_path, width=width, scale=tuple(scale),
+                          antisymmetric=antisymmetric, mirror=mirror)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 from typing import Any, Mapping
 
 from orbsfm.errors import dataclass_from_mapping
 
 POSENETS = ("baseline", "concat", "attention")
+LR_SCHEDULES = ("constant", "cosine")
 
 
 @dataclass(frozen=True)
@@ -35,12 +37,20 @@ class RunOptions:
 
     posenet: str = "attention"
     depth_encoder: int = 50
+    depth_width: float = 1.0
+    pose_width: float = 1.0
+    pose_scale: tuple[float, float] = (0.01, 0.01)
+    pose_antisymmetric: bool = False
+    pose_mirror: bool = False
     iterations: int = 200_000
     batch_size: int = 4
     lr: float = 1e-4
+    warmup: int = 0
+    lr_schedule: str = "constant"
     seed: int = 0
     flip: bool = True
     snippet_length: int = 3
+    loss_scales: int = 1
     weights: LossWeights = field(default_factory=LossWeights)
     densify: DensifyOptions = field(default_factory=DensifyOptions)
     val_every: int = 1000
@@ -55,10 +65,32 @@ class RunOptions:
             raise ValueError(f"posenet must be one of {POSENETS}, got {self.posenet!r}")
         if self.depth_encoder not in (18, 50):
             raise ValueError(f"depth_encoder must be 18 or 50, got {self.depth_encoder}")
+        if self.depth_width != 1.0 and self.depth_encoder != 18:
+            raise ValueError(f"depth_width applies to the ResNet-18 DepthNet only, got depth_encoder {self.depth_encoder}")
+        object.__setattr__(self, "pose_scale", tuple(float(v) for v in self.pose_scale))
+        if len(self.pose_scale) != 2 or min(self.pose_scale) <= 0:
+            raise ValueError(f"pose_scale must be [translation, rotation], both > 0, got {self.pose_scale!r}")
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(f"lr_schedule must be one of {LR_SCHEDULES}, got {self.lr_schedule!r}")
+        if self.warmup < 0:
+            raise ValueError(f"warmup must be >= 0 iterations, got {self.warmup}")
+        if not 1 <= self.loss_scales <= 4:
+            raise ValueError(f"loss_scales must be 1..4 (the DepthNet's output scales), got {self.loss_scales}")
         if self.snippet_length != 3:
             raise ValueError("training snippets have 3 frames (target in the middle)")
         if min(self.iterations, self.batch_size, self.val_every, self.checkpoint_every) < 1:
             raise ValueError("iterations, batch_size, val_every and checkpoint_every must be positive")
+
+    def lr_at(self, iteration: int) -> float:
+        """Learning rate of step ``iteration`` (0-based): a linear warm-up over
+        ``warmup`` steps, then constant or a cosine decay to 0 at ``iterations``.
+        A pure function of the iteration, so a resumed run steps as an unbroken one."""
+        if iteration < self.warmup:
+            return self.lr * (iteration + 1) / self.warmup
+        if self.lr_schedule == "cosine":
+            span = max(1, self.iterations - self.warmup)
+            return self.lr * 0.5 * (1 + math.cos(math.pi * min(1.0, (iteration - self.warmup) / span)))
+        return self.lr
 
     @property
     def uses_orb(self) -> bool:

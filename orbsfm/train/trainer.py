@@ -50,16 +50,15 @@ class Trainer:
 
     def __init__(self, options: RunOptions, train_set: SnippetDataset, val_set: SnippetDataset | None,
                  out_dir: str | Path, device: str | None = None) -> None:
-        from orbsfm.models.depth import DepthNet
-        from orbsfm.models.pose import make_posenet
+        from orbsfm.models.build import build_networks
 
         self.opt = options
         self.train_set, self.val_set = train_set, val_set
         self.out = Path(out_dir)
         self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
         torch.manual_seed(options.seed)
-        self.depth_net = DepthNet(options.depth_encoder, pretrained_path=options.pretrained).to(self.device)
-        self.pose_net = make_posenet(options.posenet, pretrained_path=options.pretrained).to(self.device)
+        depth_net, pose_net = build_networks(options, pretrained_path=options.pretrained)
+        self.depth_net, self.pose_net = depth_net.to(self.device), pose_net.to(self.device)
         self.parameters = list(self.depth_net.parameters()) + list(self.pose_net.parameters())
         self.optimizer = torch.optim.Adam(self.parameters, lr=options.lr)
         self.scaler = torch.amp.GradScaler("cuda", enabled=options.amp and self.device.type == "cuda")
@@ -91,11 +90,13 @@ class Trainer:
             K[flip, 0, 2] = (w - 1) - K[flip, 0, 2]
         return {"rgb": rgb, "net_rgb": normalize_rgb(rgb), "orb": orb, "K": K}
 
-    def predict_depths(self, net_rgb: torch.Tensor) -> torch.Tensor:
-        """(B, L, 3, H, W) -> depth (B, L, 1, H, W) = 1 / disparity."""
+    def predict_depths(self, net_rgb: torch.Tensor) -> list[torch.Tensor]:
+        """(B, L, 3, H, W) -> depths at the ``loss_scales`` finest decoder scales,
+        scale s (B, L, 1, H/2^s, W/2^s) = 1 / disparity, full scale first."""
         b, l = net_rgb.shape[:2]
-        disp = self.depth_net(net_rgb.flatten(0, 1))
-        return (1.0 / disp).view(b, l, 1, *disp.shape[-2:])
+        disps = self.depth_net(net_rgb.flatten(0, 1), all_scales=self.opt.loss_scales > 1)
+        disps = disps[: self.opt.loss_scales] if isinstance(disps, list) else [disps]
+        return [(1.0 / d).view(b, l, 1, *d.shape[-2:]) for d in disps]
 
     def predict_poses(self, net_rgb: torch.Tensor, orb: torch.Tensor | None) -> dict[str, torch.Tensor]:
         """Forward (target -> reference) and inverse (reference -> target) poses, (B, 6) each,
@@ -103,19 +104,40 @@ class Trainer:
         out = {}
         for ref in (0, 2):
             for name, a, c in ((f"tgt_to_ref{ref}", 1, ref), (f"ref{ref}_to_tgt", ref, 1)):
+                if getattr(self.pose_net, "antisymmetric", False) and a != 1:
+                    out[name] = -out[f"tgt_to_ref{ref}"]  # the network's own answer for the swapped pair
+                    continue
                 rgb_pair = torch.cat([net_rgb[:, a], net_rgb[:, c]], 1)
                 orb_pair = None if orb is None else torch.cat([orb[:, a], orb[:, c]], 1)
                 out[name] = self.pose_net(rgb_pair, orb_pair)
         return out
 
     def compute_losses(self, inputs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """The snippet loss, averaged over the ``loss_scales`` scales.
+
+        Scale s compares the RGB snippet area-downsampled by 2^s, with the
+        intrinsics scaled to match, under the decoder's disparity at that scale
+        (SfMLearner's multi-scale loss): a coarse scale sees a large image
+        motion as a small one, inside the reach of the bilinear warp's gradient.
+        """
         from orbsfm.models.losses import snippet_loss
 
         depths = self.predict_depths(inputs["net_rgb"])
         poses = self.predict_poses(inputs["net_rgb"], inputs["orb"])
         w = self.opt.weights
-        return snippet_loss(inputs["rgb"], depths, poses, inputs["K"],
-                            weights=(w.photometric, w.smoothness, w.geometry))
+        rgb, K = inputs["rgb"], inputs["K"]
+        total: dict[str, torch.Tensor] = {}
+        for s, depth in enumerate(depths):
+            if s:
+                b, l = rgb.shape[:2]
+                rgb = torch.nn.functional.avg_pool2d(rgb.flatten(0, 1), 2).view(b, l, 3, *depth.shape[-2:])
+                K = K.clone()
+                K[:, :2, :2] /= 2
+                K[:, :2, 2] = (K[:, :2, 2] + 0.5) / 2 - 0.5
+            losses = snippet_loss(rgb, depth, poses, K, weights=(w.photometric, w.smoothness / 2**s, w.geometry))
+            for k, v in losses.items():
+                total[k] = total.get(k, 0) + v / len(depths)
+        return total
 
     # ------------------------------------------------------------------- loop
     def _loader(self, start: int, stop: int):
@@ -163,6 +185,8 @@ class Trainer:
             raise TrainingDiverged(
                 f"{self.out}: loss became non-finite at iteration {self.iteration + 1} "
                 f"({', '.join(f'{k}={v}' for k, v in values.items())}); {kept}")
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.opt.lr_at(self.iteration)
         self.optimizer.zero_grad(set_to_none=True)
         self.scaler.scale(losses["total"]).backward()
         self.scaler.step(self.optimizer)

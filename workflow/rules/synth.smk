@@ -34,6 +34,7 @@ if SYN is not None:
             seed=lambda w: derived_seed(SYN["seed"], "kitti_raw", f"{w.date}_drive_{w.number}"),
             frames=SYN["kitti_raw"]["frames"],
             size=SYN_SIZE,
+            cameras=" ".join(str(int(c)) for c in RAW["cameras"]),
         wildcard_constraints:
             date=r"\d{4}_\d{2}_\d{2}",
             number=r"\d{4}",
@@ -46,7 +47,7 @@ if SYN is not None:
             ENV
         shell:
             "orbsfm synth kitti-raw-drive --out {output} --seed {params.seed} "
-            "--frames {params.frames} --size {params.size} > {log} 2>&1"
+            "--frames {params.frames} --size {params.size} --cameras {params.cameras} > {log} 2>&1"
 
     rule synth_kitti_odometry:
         output:

@@ -11,9 +11,16 @@ $defs:
     properties:
       posenet: {enum: [baseline, concat, attention]}
       depth_encoder: {enum: [18, 50]}
+      depth_width: {type: number, exclusiveMinimum: 0, maximum: 1, description: "channel multiplier of the ResNet-18 DepthNet (1 = the paper's)"}
+      pose_width: {type: number, exclusiveMinimum: 0, maximum: 1, description: "channel multiplier of the PoseNet encoders, attention and decoder (1 = the paper's)"}
+      pose_scale: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 2, maxItems: 2, description: "[translation, rotation] factors on the PoseNet output (SC-SfMLearner: 0.01 both)"}
+      pose_mirror: {type: boolean, description: "PoseNet output for mirrored frames is the mirrored motion, by construction"}
+      pose_antisymmetric: {type: boolean, description: "PoseNet output for (s, t) is minus its output for (t, s), by construction"}
       iterations: {type: integer, minimum: 1}
       batch_size: {type: integer, minimum: 1}
       lr: {type: number, exclusiveMinimum: 0}
+      warmup: {type: integer, minimum: 0, description: "iterations of linear learning-rate warm-up"}
+      lr_schedule: {enum: [constant, cosine], description: "after the warm-up: constant, or a cosine decay to 0"}
       seed: {type: integer, minimum: 0}
       flip: {type: boolean}
       weights:
