@@ -19,10 +19,13 @@ $(STAMP): pyproject.toml requirements.lock
 	touch $(STAMP)
 
 # The synthetic default, end to end: renders the world, trains, adapts, evaluates,
-# and builds Table I (results/table1.csv, .md, .provenance.json), printed at the end.
+# and builds Table I (results/table1.csv, .md, .provenance.json), printed at the end,
+# with the top view of every Table I route beside the truth.
 demo: $(STAMP)
-	$(BIN)/snakemake --cores $(CORES) results/table1.csv
+	$(BIN)/snakemake --cores $(CORES) demo
 	@cat results/table1.md
+	@echo; echo "Trajectory figures (top view, every method beside the truth):"
+	@ls results/figures/trajectories/*/*.png | sed 's/^/  /'
 
 # Everything: the three tables, the figures and the HTML report.
 all: $(STAMP)
@@ -35,7 +38,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not workflow"
+	$(BIN)/python -m pytest -q -m "not workflow and not learning"
 
 lint: $(STAMP)
 	$(BIN)/snakemake --lint

@@ -32,3 +32,10 @@ rule all:
         trajectory_figures(),
         attention_figures(),
     default_target: True
+
+
+# `make demo`: Table I and the top view of each of its routes.
+rule demo:
+    input:
+        "results/table1.csv",
+        trajectory_figures(["table1"]),

@@ -77,7 +77,7 @@ orb:
 
 # Training runs (paper sections III-A..D). Each run = `defaults` updated by its
 # own entry; models/{run}/ gets the checkpoints, the loss log and the resolved
-# options. The synthetic default trains quarter-width networks for 300 steps,
+# options. The synthetic default trains quarter-width networks for 250 steps,
 # about 2 minutes a run on one core (docs/BENCHMARKS.md, "Learning in minutes",
 # has the learning curves behind each value); config/kitti.yaml keeps the paper's.
 training:
@@ -87,8 +87,10 @@ training:
     pose_width: 0.25              # the same for every PoseNet encoder, attention (32 wide, 8 heads) and decoder
     pose_scale: [0.05, 0.1]       # [translation, rotation] output factors (SC-SfMLearner: 0.01 both):
                                   # a turn costs the network as little as the sideways step it resembles
+    pose_mirror: true             # mirrored frames give the mirrored motion by construction: without it
+                                  # the short runs learn a turning bias (every route turns the same way)
     loss_scales: 4                # photometric loss at 128x64 .. 16x8: large image motion seen small
-    iterations: 300
+    iterations: 250
     batch_size: 4
     lr: 1.0e-3                    # 10x the paper's, for small networks and a short run
     warmup: 50                    # linear warm-up steps, then constant

@@ -307,3 +307,20 @@ def test_pose_scale_multiplies_translation_and_rotation_apart():
         pa, pb = a(rgb), b(rgb)
     torch.testing.assert_close(pb[:, :3], 5 * pa[:, :3])
     torch.testing.assert_close(pb[:, 3:], 10 * pa[:, 3:])
+
+
+@pytest.mark.parametrize("kind", ["baseline", "attention"])
+def test_mirror_posenet_gives_the_mirrored_motion_for_mirrored_frames(kind):
+    torch.manual_seed(0)
+    net = make_posenet(kind, width=0.25, mirror=True, antisymmetric=True).eval()
+    rgb, orb = _inputs(2, 64, 128)
+    with torch.no_grad():
+        plain, mirrored = net(rgb, orb), net(rgb.flip(-1), orb.flip(-1))
+    signs = torch.tensor([-1.0, 1.0, 1.0, 1.0, -1.0, -1.0])
+    torch.testing.assert_close(mirrored, plain * signs, rtol=0, atol=1e-7)
+    # a left-right symmetric pair (the same picture mirrored into itself) moves straight
+    sym = torch.cat([rgb[:, :, :, :64], rgb[:, :, :, :64].flip(-1)], -1)
+    sym_orb = torch.cat([orb[:, :, :, :64], orb[:, :, :, :64].flip(-1)], -1)
+    with torch.no_grad():
+        straight = net(sym, sym_orb)
+    assert straight[:, [0, 4, 5]].abs().max() <= 1e-7

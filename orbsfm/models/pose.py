@@ -133,7 +133,6 @@ class _PoseNet(nn.Module):
     the frames' appearance alone would add (the same for both orders) cancels.
     The negated vector is the inverse motion up to the rotation of t by R
     (degrees per frame), so the trainer may use it for the reverse pair.
-    """
 
     With ``mirror``, ``pose = (g(x) + S g(mirror(x))) / 2`` with ``S`` =
     :data:`MIRROR_SIGNS`: a left turn and a right turn are one thing learned

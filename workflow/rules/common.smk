@@ -247,8 +247,9 @@ def trajectory_cells(dataset, sequence):
             if c["dataset"] == dataset and c["sequence"] == sequence]
 
 
-def trajectory_figures():
-    seqs = {(c["dataset"], c["sequence"]) for name in ("table1", "table3") for c in table_cells(name)}
+def trajectory_figures(tables=("table1", "table3")):
+    """Top-view figures of every sequence of ``tables``."""
+    seqs = {(c["dataset"], c["sequence"]) for name in tables for c in table_cells(name)}
     return [f"results/figures/trajectories/{d}/{s}.png" for d, s in sorted(seqs)]
 
 

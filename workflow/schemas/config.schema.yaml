@@ -19,6 +19,7 @@ $defs:
       iterations: {type: integer, minimum: 1}
       batch_size: {type: integer, minimum: 1}
       lr: {type: number, exclusiveMinimum: 0}
+      loss_scales: {type: integer, minimum: 1, maximum: 4, description: "photometric loss at the DepthNet's 1..4 finest scales (SfMLearner); 1 = SC-SfMLearner"}
       warmup: {type: integer, minimum: 0, description: "iterations of linear learning-rate warm-up"}
       lr_schedule: {enum: [constant, cosine], description: "after the warm-up: constant, or a cosine decay to 0"}
       seed: {type: integer, minimum: 0}

@@ -1,0 +1,164 @@
+"""Does a training run learn? Train on the synthetic default's drives, score unseen routes.
+
+The learning test (``tests/test_learning.py``) and the learning-curve benchmark
+(``benchmarks/learning_curve.py``) share this module, so both check the same
+thing: a run with the options of ``config/config.yaml``, trained from scratch
+on the default's KITTI-raw drives (rendered, prepared and ORB-cached as the
+workflow does), then run through inference on odometry routes rendered with
+seeds the config does not use. Each route is scored by what a reader of the
+tables looks at: ATE after 7-DoF alignment beside the constant-velocity guess,
+and the total turn beside the true one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+HELD_OUT_SEEDS = (7001, 7002, 7003)  # odometry routes no config renders
+
+
+@dataclass(frozen=True)
+class RouteScore:
+    """One unseen route, scored.
+
+    Attributes:
+        name: the route.
+        ate_m, guess_ate_m: ATE (7-DoF) of the prediction and of the constant-velocity guess.
+        turn_deg, turn_gt_deg: total turn predicted and true (positive = right).
+        forward: mean predicted direction of travel along the camera's z axis (1 = straight ahead).
+    """
+
+    name: str
+    ate_m: float
+    guess_ate_m: float
+    turn_deg: float
+    turn_gt_deg: float
+    forward: float
+
+    @property
+    def ate_ratio(self) -> float:
+        return self.ate_m / self.guess_ate_m
+
+    @property
+    def turn_error(self) -> float:
+        """|turn - true turn| / |true turn|."""
+        return abs(self.turn_deg - self.turn_gt_deg) / abs(self.turn_gt_deg)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"route": self.name, "ate_m": round(self.ate_m, 3), "guess_ate_m": round(self.guess_ate_m, 3),
+                "ate_ratio": round(self.ate_ratio, 3), "turn_deg": round(self.turn_deg, 1),
+                "turn_gt_deg": round(self.turn_gt_deg, 1), "turn_error": round(self.turn_error, 3),
+                "forward": round(self.forward, 3)}
+
+
+@dataclass(frozen=True)
+class Stores:
+    """Prepared and ORB stores: the training drives and the unseen routes."""
+
+    train: list[Path]
+    train_orb: list[Path]
+    routes: list[tuple[str, Path, Path]]
+
+
+def build_stores(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence[int] = HELD_OUT_SEEDS,
+                 route_frames: int | None = None) -> Stores:
+    """Render, prepare and ORB-cache the default's training drives and unseen routes under ``root``.
+
+    Args:
+        config: a synthetic config (``config/config.yaml``): its ``synthetic``,
+            ``datasets.kitti_raw``, ``prepare`` and ``orb`` sections are used.
+        held_out_seeds: odometry route seeds (100 frames, with a turn and a stop).
+    """
+    from orbsfm.core.splits import moving_frames
+    from orbsfm.io import kitti_odometry, kitti_raw
+    from orbsfm.orb.extract import extract_sequence
+    from orbsfm.orb.params import OrbParams
+    from orbsfm.prepare.stage import prepare_sequence
+    from orbsfm.synth import layouts
+    from orbsfm.synth.rig import derived_seed
+
+    syn, raw = config["synthetic"], config["datasets"]["kitti_raw"]
+    native = tuple(syn["native_size"])
+    size = (config["prepare"]["width"], config["prepare"]["height"])
+    orb = OrbParams.from_mapping(config["orb"])
+    test = {line.split("#")[0].strip() for line in Path(raw["test_scenes"]).read_text().splitlines()}
+    date = syn["kitti_raw"]["date"]
+    raw_root = root / "kitti_raw"
+    layouts.write_kitti_raw_calib(raw_root / date, native)
+
+    def prep(source, name: str, keep=None) -> tuple[Path, Path]:
+        p, o = root / "prepared" / f"{name}.zarr", root / "orb" / f"{name}.zarr"
+        prepare_sequence(source, p, size, keep=keep, progress=False)
+        extract_sequence(p, o, orb, progress=False)
+        return p, o
+
+    train, train_orb = [], []
+    for number in syn["kitti_raw"]["drives"]:
+        drive = f"{date}_drive_{number}"
+        if drive in test:
+            continue
+        cams = [int(c) for c in raw["cameras"]]
+        layouts.write_kitti_raw_drive(raw_root / date / f"{drive}_sync",
+                                      layouts.make_drive(derived_seed(syn["seed"], "kitti_raw", drive),
+                                                         syn["kitti_raw"]["frames"]), native, cams)
+        for cam in raw["cameras"]:
+            src = kitti_raw.read_drive(raw_root, drive, cam)
+            p, o = prep(src, f"{drive}_{cam}", moving_frames(src.speed, src.timestamps, raw["min_speed_mps"]))
+            train.append(p)
+            train_orb.append(o)
+    routes = []
+    for i, seed in enumerate(held_out_seeds):
+        seq = f"{i:02d}"
+        drive = layouts.make_drive(seed, route_frames or syn["kitti_odometry"]["frames"])
+        layouts.write_kitti_odometry(root / "kitti_odometry", seq, drive, native)
+        routes.append((f"seed{seed}",) + prep(kitti_odometry.read_sequence(root / "kitti_odometry", seq, 2),
+                                              f"route_{seed}"))
+    return Stores(train, train_orb, routes)
+
+
+def score_routes(pose_net, routes: Sequence[tuple[str, Path, Path]], densify: Mapping[str, Any] | None = None
+                 ) -> list[RouteScore]:
+    """Predict every route with ``pose_net`` (through :func:`predict_trajectory`) and score it."""
+    from orbsfm.core.trajectory import ate, constant_velocity, total_turn
+    from orbsfm.data.snippets import SnippetDataset
+    from orbsfm.infer.trajectory import predict_trajectory
+    from orbsfm.io.store import open_prepared
+
+    uses_orb = getattr(pose_net, "uses_orb", True)
+    was_training = pose_net.training
+    scores = []
+    for name, prepared, orb in routes:
+        gt = open_prepared(prepared).poses
+        pred = predict_trajectory(pose_net, SnippetDataset([prepared], [orb] if uses_orb else None, length=2),
+                                  densify_options=dict(densify or {}))
+        rel = np.linalg.inv(pred[:-1]) @ pred[1:]
+        steps = rel[:, :3, 3]
+        forward = float((steps.mean(0) / max(np.linalg.norm(steps, axis=1).mean(), 1e-12))[2])
+        scores.append(RouteScore(name, ate(pred, gt, "7dof"), ate(constant_velocity(len(gt)), gt, "7dof"),
+                                 total_turn(pred), total_turn(gt), forward))
+    pose_net.train(was_training)
+    return scores
+
+
+def learning_curve(options, stores: Stores, every: int, out: Path, device: str = "cpu"
+                   ) -> Iterator[tuple[int, float, list[RouteScore]]]:
+    """Train ``options`` (a :class:`RunOptions`) from scratch; every ``every`` iterations
+    yield (iteration, training seconds so far, route scores)."""
+    import time
+
+    from orbsfm.data.snippets import SnippetDataset
+    from orbsfm.train.trainer import Trainer
+
+    trainer = Trainer(options, SnippetDataset(stores.train, stores.train_orb if options.uses_orb else None), None,
+                      out, device=device)
+    seconds = 0.0
+    for stop in range(every, options.iterations + 1, every):
+        t0 = time.perf_counter()
+        trainer.train(stop_at=stop, progress=False)
+        seconds += time.perf_counter() - t0
+        yield stop, seconds, score_routes(trainer.pose_net, stores.routes, options.densify.__dict__)

@@ -1,0 +1,66 @@
+"""Training learns: the synthetic default's baseline and attention PoseNets, trained
+from scratch with config/config.yaml's options, on routes they never saw.
+
+What each run must get right on every unseen route (rendered with seeds the
+config does not use): the direction of travel (straight ahead) and the turn,
+its sign and its size within 25 %. Marked ``learning`` (about 2 + 4 minutes on
+2 cores): ``make test-fast`` skips it.
+
+The ATE against the constant-velocity guess is printed and recorded in
+docs/BENCHMARKS.md, not asserted: on routes with a full stop the short runs do
+not yet learn the speed profile (they predict an even speed), so they do not
+beat the guess there. A test that asserted it would fail, and one that asserted
+less would hide it.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytestmark = pytest.mark.learning
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def default_config():
+    return yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+
+
+@pytest.fixture(scope="module")
+def stores(tmp_path_factory, default_config):
+    import os
+
+    from orbsfm.tools.learning import build_stores
+
+    cwd = os.getcwd()
+    os.chdir(REPO)  # the config's split files are relative to the repository
+    try:
+        return build_stores(tmp_path_factory.mktemp("learning"), default_config)
+    finally:
+        os.chdir(cwd)
+
+
+@pytest.mark.parametrize("posenet", ["baseline", "attention"])
+def test_a_default_run_learns_direction_and_turn_on_unseen_routes(posenet, stores, default_config, tmp_path):
+    import torch
+
+    from orbsfm.tools.learning import learning_curve
+    from orbsfm.train.options import RunOptions
+
+    torch.set_num_threads(1)
+    opt = RunOptions.from_mapping({**default_config["training"]["defaults"], "posenet": posenet,
+                                   "checkpoint_every": 10**9})
+    (_, seconds, scores), = learning_curve(opt, stores, opt.iterations, tmp_path / posenet)
+    print(json.dumps({"posenet": posenet, "iterations": opt.iterations, "train_s": round(seconds, 1),
+                      "routes": [s.as_dict() for s in scores]}))
+    assert len(scores) == 3
+    for s in scores:
+        assert s.forward > 0.9, f"{posenet} on {s.name}: travels {s.forward:.2f} straight ahead"
+        assert abs(s.turn_gt_deg) > 45, f"{s.name} should turn ({s.turn_gt_deg:.0f} deg)"
+        assert s.turn_deg * s.turn_gt_deg > 0, f"{posenet} on {s.name}: turn {s.turn_deg:+.0f} vs {s.turn_gt_deg:+.0f}"
+        assert s.turn_error <= 0.25, f"{posenet} on {s.name}: turn {s.turn_deg:+.0f} vs {s.turn_gt_deg:+.0f}"
