@@ -77,7 +77,7 @@ orb:
 
 # Training runs (paper sections III-A..D). Each run = `defaults` updated by its
 # own entry; models/{run}/ gets the checkpoints, the loss log and the resolved
-# options. The synthetic default trains quarter-width networks for 250 steps,
+# options. The synthetic default trains quarter-width networks for 300 steps,
 # about 2 minutes a run on one core (docs/BENCHMARKS.md, "Learning in minutes",
 # has the learning curves behind each value); config/kitti.yaml keeps the paper's.
 training:
@@ -85,12 +85,16 @@ training:
     depth_encoder: 18
     depth_width: 0.25             # ResNet-18 BasicBlocks at 16-128 channels, decoder 4-64
     pose_width: 0.25              # the same for every PoseNet encoder, attention (32 wide, 8 heads) and decoder
-    pose_scale: [0.05, 0.1]       # [translation, rotation] output factors (SC-SfMLearner: 0.01 both):
-                                  # a turn costs the network as little as the sideways step it resembles
+    pose_scale: [0.1, 0.1]        # [translation, rotation] output factors (SC-SfMLearner: 0.01 both):
+                                  # 10x, so a short run reaches the per-frame motion in time
     pose_mirror: true             # mirrored frames give the mirrored motion by construction: without it
                                   # the short runs learn a turning bias (every route turns the same way)
+    pose_antisymmetric: true      # pose(s, t) = -pose(t, s): two equal frames (a stop) give no motion, and
+                                  # no bias the frames' appearance would add; after the ramp below
+    antisymmetric_ramp: [50, 200] # iterations: order-blind at first (a mean forward motion bootstraps
+                                  # depth), then the swap weight grows to 1 (exactly antisymmetric)
     loss_scales: 4                # photometric loss at 128x64 .. 16x8: large image motion seen small
-    iterations: 250
+    iterations: 300
     batch_size: 4
     lr: 1.0e-3                    # 10x the paper's, for small networks and a short run
     warmup: 50                    # linear warm-up steps, then constant
@@ -100,6 +104,8 @@ training:
     densify: {flag_value: 1.0, rounding: round, collisions: max_response}
     val_every: 100
     val_snippets: 32
+    best: last                    # later stages read the last weights: the validation loss of a
+                                  # 300-step run does not follow the pose (it is lowest before the ramp)
     checkpoint_every: 100
     num_workers: 0                # a worker process costs more than it saves at 128x64
     amp: false

@@ -76,8 +76,11 @@ def snippet_losses(depth_net: torch.nn.Module, pose_net: torch.nn.Module, rgb: t
     frame_pairs = [(0, j) for j in range(1, length)] if pairs == "target_first" else \
         [(j, j + 1) for j in range(length - 1)]
     for a, j in frame_pairs:
-        fwd = pose_net(pair(a, j, net_rgb), o(a, j))
-        inv = pose_net(pair(j, a, net_rgb), o(j, a))
+        if getattr(pose_net, "antisymmetric", False):  # both orders in one pass
+            fwd, inv = pose_net.forward_and_reverse(pair(a, j, net_rgb), o(a, j))
+        else:
+            fwd = pose_net(pair(a, j, net_rgb), o(a, j))
+            inv = pose_net(pair(j, a, net_rgb), o(j, a))
         if (a, j) == (0, 1):
             first_pose = fwd
         p1, g1 = pair_loss(rgb[:, a], rgb[:, j], depth[a], depth[j], fwd, K)

@@ -132,7 +132,11 @@ class _PoseNet(nn.Module):
     network g: two identical frames give exactly no motion, and a bias that
     the frames' appearance alone would add (the same for both orders) cancels.
     The negated vector is the inverse motion up to the rotation of t by R
-    (degrees per frame), so the trainer may use it for the reverse pair.
+    (degrees per frame). Training may ramp ``swap_weight`` (lambda) from 0
+    to 1, ``pose = (g(t, s) - lambda g(s, t)) / (1 + lambda)``: at 0 the
+    network is the plain one (a mean forward motion it can hold regardless
+    of the frames bootstraps depth); at 1, as every later stage sees it, it
+    must read the motion from the frames.
 
     With ``mirror``, ``pose = (g(x) + S g(mirror(x))) / 2`` with ``S`` =
     :data:`MIRROR_SIGNS`: a left turn and a right turn are one thing learned
@@ -143,22 +147,39 @@ class _PoseNet(nn.Module):
 
     antisymmetric = False
     mirror = False
+    swap_weight = 1.0  # lambda in (g(t, s) - lambda g(s, t)) / (1 + lambda); training may ramp it up to 1
 
     def _pose(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
         raise NotImplementedError
 
-    def _output(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
+    def forward_and_reverse(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None
+                            ) -> tuple[torch.Tensor, torch.Tensor]:
+        """(pose(t, s), pose(s, t)) of an antisymmetric network from one pass over both orders.
+
+        Args:
+            rgb_pair: (B, 6, H, W) = [rgb_t, rgb_s]; orb_pair: (B, 66, H, W) or None.
+
+        Returns:
+            two (B, 6), equal to ``self(rgb_pair, orb_pair)`` and to ``self`` on the swapped pair.
+        """
+        if not self.antisymmetric:
+            raise ValueError("forward_and_reverse needs an antisymmetric PoseNet")
+        lam = self.swap_weight
+        g_ts, g_st = _both_orders(self._mirrored, rgb_pair, orb_pair)
+        return (g_ts - lam * g_st) / (1 + lam), (g_st - lam * g_ts) / (1 + lam)
+
+    def _mirrored(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
+        """g, or with ``mirror`` (g(x) + S g(mirror(x))) / 2: the order-blind core."""
         if not self.mirror:
-            return self._ordered(rgb_pair, orb_pair)
+            return self._pose(rgb_pair, orb_pair)
         orb2 = None if orb_pair is None else torch.cat([orb_pair, orb_pair.flip(-1)])
-        plain, mirrored = self._ordered(torch.cat([rgb_pair, rgb_pair.flip(-1)]), orb2).chunk(2)
+        plain, mirrored = self._pose(torch.cat([rgb_pair, rgb_pair.flip(-1)]), orb2).chunk(2)
         return (plain + mirrored * plain.new_tensor(MIRROR_SIGNS)) / 2
 
-    def _ordered(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
-        if not self.antisymmetric:
-            return self._pose(rgb_pair, orb_pair)
-        fwd, rev = _both_orders(self._pose, rgb_pair, orb_pair)
-        return (fwd - rev) / 2
+    def _output(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
+        if self.antisymmetric:
+            return self.forward_and_reverse(rgb_pair, orb_pair)[0]
+        return self._mirrored(rgb_pair, orb_pair)
 
 
 class PoseNetBaseline(_PoseNet):

@@ -161,4 +161,5 @@ def learning_curve(options, stores: Stores, every: int, out: Path, device: str =
         t0 = time.perf_counter()
         trainer.train(stop_at=stop, progress=False)
         seconds += time.perf_counter() - t0
+        trainer.pose_net.swap_weight = 1.0  # as every stage after training sees it
         yield stop, seconds, score_routes(trainer.pose_net, stores.routes, options.densify.__dict__)

@@ -42,6 +42,7 @@ class RunOptions:
     pose_scale: tuple[float, float] = (0.01, 0.01)
     pose_antisymmetric: bool = False
     pose_mirror: bool = False
+    antisymmetric_ramp: tuple[int, int] = (0, 0)
     iterations: int = 200_000
     batch_size: int = 4
     lr: float = 1e-4
@@ -51,9 +52,11 @@ class RunOptions:
     flip: bool = True
     snippet_length: int = 3
     loss_scales: int = 1
+    auto_mask: bool = True
     weights: LossWeights = field(default_factory=LossWeights)
     densify: DensifyOptions = field(default_factory=DensifyOptions)
     val_every: int = 1000
+    best: str = "val"
     val_snippets: int = 64
     checkpoint_every: int = 1000
     num_workers: int = 2
@@ -70,10 +73,16 @@ class RunOptions:
         object.__setattr__(self, "pose_scale", tuple(float(v) for v in self.pose_scale))
         if len(self.pose_scale) != 2 or min(self.pose_scale) <= 0:
             raise ValueError(f"pose_scale must be [translation, rotation], both > 0, got {self.pose_scale!r}")
+        object.__setattr__(self, "antisymmetric_ramp", tuple(int(v) for v in self.antisymmetric_ramp))
+        if len(self.antisymmetric_ramp) != 2 or not 0 <= self.antisymmetric_ramp[0] <= self.antisymmetric_ramp[1]:
+            raise ValueError(f"antisymmetric_ramp must be [start, end] iterations, 0 <= start <= end, "
+                             f"got {self.antisymmetric_ramp!r}")
         if self.lr_schedule not in LR_SCHEDULES:
             raise ValueError(f"lr_schedule must be one of {LR_SCHEDULES}, got {self.lr_schedule!r}")
         if self.warmup < 0:
             raise ValueError(f"warmup must be >= 0 iterations, got {self.warmup}")
+        if self.best not in ("val", "last"):
+            raise ValueError(f"best must be 'val' (lowest validation loss) or 'last', got {self.best!r}")
         if not 1 <= self.loss_scales <= 4:
             raise ValueError(f"loss_scales must be 1..4 (the DepthNet's output scales), got {self.loss_scales}")
         if self.snippet_length != 3:
@@ -91,6 +100,16 @@ class RunOptions:
             span = max(1, self.iterations - self.warmup)
             return self.lr * 0.5 * (1 + math.cos(math.pi * min(1.0, (iteration - self.warmup) / span)))
         return self.lr
+
+    def swap_weight_at(self, iteration: int) -> float:
+        """lambda of an antisymmetric PoseNet at step ``iteration``: 0 until
+        ``antisymmetric_ramp[0]``, then linear to 1 at ``antisymmetric_ramp[1]``.
+        Below 1 the network may keep an order-blind bias (a mean forward motion),
+        which bootstraps depth; at 1, and in every stage after training, it may not."""
+        start, end = self.antisymmetric_ramp
+        if iteration >= end:
+            return 1.0
+        return 0.0 if iteration < start else (iteration - start) / (end - start)
 
     @property
     def uses_orb(self) -> bool:

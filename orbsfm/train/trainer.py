@@ -102,14 +102,17 @@ class Trainer:
         """Forward (target -> reference) and inverse (reference -> target) poses, (B, 6) each,
         for references 0 and 2 around the target 1: keys ``tgt_to_ref0``, ``ref0_to_tgt``, ..."""
         out = {}
+        both = getattr(self.pose_net, "antisymmetric", False)
         for ref in (0, 2):
-            for name, a, c in ((f"tgt_to_ref{ref}", 1, ref), (f"ref{ref}_to_tgt", ref, 1)):
-                if getattr(self.pose_net, "antisymmetric", False) and a != 1:
-                    out[name] = -out[f"tgt_to_ref{ref}"]  # the network's own answer for the swapped pair
-                    continue
-                rgb_pair = torch.cat([net_rgb[:, a], net_rgb[:, c]], 1)
-                orb_pair = None if orb is None else torch.cat([orb[:, a], orb[:, c]], 1)
-                out[name] = self.pose_net(rgb_pair, orb_pair)
+            rgb_pair = torch.cat([net_rgb[:, 1], net_rgb[:, ref]], 1)
+            orb_pair = None if orb is None else torch.cat([orb[:, 1], orb[:, ref]], 1)
+            if both:  # one pass over both orders
+                out[f"tgt_to_ref{ref}"], out[f"ref{ref}_to_tgt"] = self.pose_net.forward_and_reverse(rgb_pair, orb_pair)
+                continue
+            out[f"tgt_to_ref{ref}"] = self.pose_net(rgb_pair, orb_pair)
+            rgb_pair = torch.cat([net_rgb[:, ref], net_rgb[:, 1]], 1)
+            orb_pair = None if orb is None else torch.cat([orb[:, ref], orb[:, 1]], 1)
+            out[f"ref{ref}_to_tgt"] = self.pose_net(rgb_pair, orb_pair)
         return out
 
     def compute_losses(self, inputs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
@@ -134,7 +137,8 @@ class Trainer:
                 K = K.clone()
                 K[:, :2, :2] /= 2
                 K[:, :2, 2] = (K[:, :2, 2] + 0.5) / 2 - 0.5
-            losses = snippet_loss(rgb, depth, poses, K, weights=(w.photometric, w.smoothness / 2**s, w.geometry))
+            losses = snippet_loss(rgb, depth, poses, K, weights=(w.photometric, w.smoothness / 2**s, w.geometry),
+                                  auto_mask=self.opt.auto_mask)
             for k, v in losses.items():
                 total[k] = total.get(k, 0) + v / len(depths)
         return total
@@ -175,6 +179,7 @@ class Trainer:
 
     def step(self, batch: dict[str, Any]) -> dict[str, float]:
         inputs = self.process_batch(batch, self.iteration)
+        self.pose_net.swap_weight = self.opt.swap_weight_at(self.iteration)
         with torch.autocast(self.device.type, enabled=self.scaler.is_enabled()):
             losses = self.compute_losses(inputs)
         values = {k: float(losses[k].detach()) for k in LOSS_TERMS}
@@ -197,6 +202,7 @@ class Trainer:
     def validate(self) -> float:
         """Mean total loss over the first ``val_snippets`` validation snippets (no flip)."""
         assert self.val_set is not None
+        self.pose_net.swap_weight = 1.0  # the network as inference will see it
         self.depth_net.eval()
         self.pose_net.eval()
         n = min(len(self.val_set), self.opt.val_snippets)
@@ -214,7 +220,7 @@ class Trainer:
     def validate_and_keep_best(self) -> None:
         val = self.validate()
         self._append_csv({"iteration": self.iteration, "val_total": val})
-        if val < self.best_val:
+        if val < self.best_val or self.opt.best == "last":
             self.best_val = val
             self.save_checkpoint("best")
 

@@ -15,10 +15,12 @@ $defs:
       pose_width: {type: number, exclusiveMinimum: 0, maximum: 1, description: "channel multiplier of the PoseNet encoders, attention and decoder (1 = the paper's)"}
       pose_scale: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 2, maxItems: 2, description: "[translation, rotation] factors on the PoseNet output (SC-SfMLearner: 0.01 both)"}
       pose_mirror: {type: boolean, description: "PoseNet output for mirrored frames is the mirrored motion, by construction"}
+      antisymmetric_ramp: {type: array, items: {type: integer, minimum: 0}, minItems: 2, maxItems: 2, description: "[start, end] iterations over which an antisymmetric PoseNet's swap weight grows from 0 to 1"}
       pose_antisymmetric: {type: boolean, description: "PoseNet output for (s, t) is minus its output for (t, s), by construction"}
       iterations: {type: integer, minimum: 1}
       batch_size: {type: integer, minimum: 1}
       lr: {type: number, exclusiveMinimum: 0}
+      auto_mask: {type: boolean, description: "ignore pixels the warp does not improve (monodepth2's auto-mask); off lets still frames teach 'no motion'"}
       loss_scales: {type: integer, minimum: 1, maximum: 4, description: "photometric loss at the DepthNet's 1..4 finest scales (SfMLearner); 1 = SC-SfMLearner"}
       warmup: {type: integer, minimum: 0, description: "iterations of linear learning-rate warm-up"}
       lr_schedule: {enum: [constant, cosine], description: "after the warm-up: constant, or a cosine decay to 0"}
@@ -39,6 +41,7 @@ $defs:
           rounding: {enum: [round, trunc]}
           collisions: {enum: [max_response, last]}
       val_every: {type: integer, minimum: 1}
+      best: {enum: [val, last], description: "checkpoint_best.pt: the lowest validation loss (val), or the last weights (last)"}
       val_snippets: {type: integer, minimum: 1}
       checkpoint_every: {type: integer, minimum: 1}
       num_workers: {type: integer, minimum: 0}
