@@ -27,7 +27,7 @@ synthetic:
   vkitti2:
     scenes: ["01", "20"]
     conditions: [clone, fog, morning, overcast]
-    frames: 40
+    frames: 60                    # 6 s: scene 01 turns right by 90 degrees, scene 20 left by 87
 
 datasets:
   kitti_raw:
