@@ -37,7 +37,7 @@ datasets:
     test_scenes: config/splits/eigen_test_scenes.txt
     static_frames: null           # a list like SfMLearner's static_frames.txt, or null for the OXTS rule
     min_speed_mps: 1.0            # OXTS rule: drop frames travelled at less than this speed
-    val_fraction: 0.1
+    val_fraction: 0.0             # every drive trains (16 turns; holding 2 out left 14); the last weights are kept
     split_seed: 8964
     odometry_mapping: config/splits/odometry_to_raw.yaml
   kitti_odometry:

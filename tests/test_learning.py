@@ -2,15 +2,12 @@
 from scratch with config/config.yaml's options, on routes they never saw.
 
 What each run must get right on every unseen route (rendered with seeds the
-config does not use): the direction of travel (straight ahead) and the turn,
-its sign and its size within 25 %. Marked ``learning`` (about 2 + 4 minutes on
-2 cores): ``make test-fast`` skips it.
-
-The ATE against the constant-velocity guess is printed and recorded in
-docs/BENCHMARKS.md, not asserted: on routes with a full stop the short runs do
-not yet learn the speed profile (they predict an even speed), so they do not
-beat the guess there. A test that asserted it would fail, and one that asserted
-less would hide it.
+config does not use, each with a turn and a full stop): a lower ATE (7-DoF)
+than the constant-velocity guess, the direction of travel (straight ahead),
+and the turn, its sign and its size within 25 %. Marked ``learning`` (about
+2 + 4 minutes of one core): ``make test-fast`` skips it. Training on the CPU
+is deterministic, so the numbers are those of ``benchmarks/learning_curve.py``
+at the same iteration (docs/BENCHMARKS.md, "Learning in minutes").
 """
 
 from __future__ import annotations
@@ -60,6 +57,7 @@ def test_a_default_run_learns_direction_and_turn_on_unseen_routes(posenet, store
                       "routes": [s.as_dict() for s in scores]}))
     assert len(scores) == 3
     for s in scores:
+        assert s.ate_m < s.guess_ate_m, f"{posenet} on {s.name}: ATE {s.ate_m:.2f} m, the guess {s.guess_ate_m:.2f} m"
         assert s.forward > 0.9, f"{posenet} on {s.name}: travels {s.forward:.2f} straight ahead"
         assert abs(s.turn_gt_deg) > 45, f"{s.name} should turn ({s.turn_gt_deg:.0f} deg)"
         assert s.turn_deg * s.turn_gt_deg > 0, f"{posenet} on {s.name}: turn {s.turn_deg:+.0f} vs {s.turn_gt_deg:+.0f}"
