@@ -60,12 +60,25 @@ orb:
 # Training runs at the paper's settings (Adam 1e-4, batch 4, 200 epochs x 1000
 # iterations, flip, 832x256, ResNet-50 DepthNet). `pretrained` may name a local
 # torchvision ImageNet state dict (nothing is downloaded).
+# Snakemake merges this file over config/config.yaml key by key, so every
+# training option the synthetic default sets is set back to the paper's here
+# (tests/test_config.py checks that none is left out).
 training:
   defaults:
     depth_encoder: 50
+    depth_width: 1.0
+    pose_width: 1.0
+    pose_scale: [0.01, 0.01]      # SC-SfMLearner's output factor
+    pose_mirror: false
+    pose_antisymmetric: false
+    antisymmetric_ramp: [0, 0]
+    loss_scales: 1                # SC-SfMLearner: single scale
     iterations: 200000
     batch_size: 4
     lr: 1.0e-4
+    warmup: 0
+    lr_schedule: constant
+    best: val
     seed: 0
     flip: true
     weights: {photometric: 1.0, smoothness: 0.1, geometry: 0.5}

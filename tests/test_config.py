@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import copy
 
+import yaml
+
 import pytest
 
 from conftest import REPO
@@ -106,3 +108,17 @@ def test_paper_tables_are_complete():
     # Table II's default row is Table I's attention + SOA on 07 and 09
     assert t["table2"][0]["ate_m"] == {"07": 3.52, "09": 7.15}
     assert {r["method"]: r for r in t["table3"]}["Ours"]["ate_m"]["20"]["fog"] == 10.61
+
+
+def test_the_paper_config_sets_back_every_training_option_the_synthetic_default_sets():
+    # Snakemake merges --configfile config/kitti.yaml over config/config.yaml key by
+    # key: a training option set only in the synthetic default would leak into the
+    # paper's runs.
+    from orbsfm.train.options import RunOptions
+
+    default = yaml.safe_load((REPO / "config" / "config.yaml").read_text())["training"]["defaults"]
+    paper = yaml.safe_load((REPO / "config" / "kitti.yaml").read_text())["training"]["defaults"]
+    assert sorted(set(default) - set(paper)) == []
+    opt = RunOptions.from_mapping(paper)
+    assert (opt.depth_width, opt.pose_width, opt.pose_scale, opt.loss_scales) == (1.0, 1.0, (0.01, 0.01), 1)
+    assert not opt.pose_mirror and not opt.pose_antisymmetric and opt.lr_at(0) == 1e-4

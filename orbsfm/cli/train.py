@@ -85,5 +85,7 @@ def run(args: argparse.Namespace) -> int:
         tmp = out / f".{name}.tmp"
         shutil.copyfile(work / name, tmp)
         os.replace(tmp, out / name)
-    print(f"{out}: {trainer.iteration} iterations, best validation loss {trainer.best_val:.5f}")
+    kept = ("the last weights" if opt.best == "last" or val_set is None
+            else f"the lowest validation loss, {trainer.best_val:.5f}")
+    print(f"{out}: {trainer.iteration} iterations; checkpoint_best.pt holds {kept}")
     return 0
