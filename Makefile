@@ -21,9 +21,8 @@ $(STAMP): pyproject.toml requirements.lock
 # The synthetic default, end to end: renders the world, trains, adapts, evaluates,
 # and builds Table I (results/table1.csv, .md, .provenance.json), printed at the end,
 # with the top view of every Table I route beside the truth.
-# --prioritize: the slowest training starts first, so both cores stay busy to the end.
 demo: $(STAMP)
-	$(BIN)/snakemake --cores $(CORES) demo --prioritize models/attention/checkpoint_best.pt
+	$(BIN)/snakemake --cores $(CORES) demo
 	@cat results/table1.md
 	@echo; echo "Trajectory figures (top view, every method beside the truth):"
 	@ls results/figures/trajectories/*/*.png | sed 's/^/  /'
