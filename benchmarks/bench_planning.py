@@ -18,32 +18,23 @@ import argparse
 import json
 import os
 import platform
-import resource
 import shutil
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from paper_scale import job_counts, make_workdir, plan_command, plan_env  # noqa: E402
+from paper_scale import job_counts, make_workdir, timed_plan  # noqa: E402
 
 
 def plan_once(workdir: Path, configfile: Path) -> tuple[float, float, int]:
     """(wall s, CPU s, jobs) of one ``snakemake -n`` from a fresh .snakemake folder."""
     shutil.rmtree(workdir / ".snakemake", ignore_errors=True)
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    res = subprocess.run(plan_command(workdir, configfile), capture_output=True, text=True, env=plan_env(),
-                         cwd=workdir)
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    res, wall, cpu = timed_plan(workdir, configfile)
     if res.returncode != 0:
         sys.exit(f"bench_planning: snakemake -n failed (exit {res.returncode}):\n{res.stderr[-3000:]}")
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return wall, cpu, job_counts(res.stdout).get("total", 0)
 
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -52,9 +51,8 @@ def main() -> None:
         values["iterations"] = args.steps
     opt = RunOptions.from_mapping(values)
     tmp = Path(tempfile.mkdtemp(prefix="orbsfm-curve-"))
-    os.chdir(REPO)
     try:
-        stores = build_stores(tmp, config)
+        stores = build_stores(tmp, config, base_dir=REPO)
         for it, seconds, scores in learning_curve(opt, stores, args.every, tmp / "run"):
             ratios = [s.ate_ratio for s in scores]
             print(json.dumps({"posenet": args.posenet, "iteration": it, "train_s": round(seconds, 1),

@@ -72,3 +72,21 @@ def job_counts(stdout: str) -> dict[str, int]:
     """{rule: jobs} from the ``--quiet rules`` summary (``total`` included)."""
     return {p[0]: int(p[1]) for p in (l.split() for l in stdout.splitlines())
             if len(p) == 2 and p[1].isdigit() and p[0] != "job"}
+
+
+def timed_plan(workdir: Path, configfile: Path):
+    """Run :func:`plan_command` once: (completed process, wall s, the planner's CPU s).
+
+    CPU is the child's user + sys time, so other work on the cores does not count.
+    """
+    import resource
+    import subprocess
+    import time
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    res = subprocess.run(plan_command(workdir, configfile), capture_output=True, text=True, env=plan_env(),
+                         cwd=workdir)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return res, wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)

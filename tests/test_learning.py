@@ -30,16 +30,9 @@ def default_config():
 
 @pytest.fixture(scope="module")
 def stores(tmp_path_factory, default_config):
-    import os
-
     from orbsfm.tools.learning import build_stores
 
-    cwd = os.getcwd()
-    os.chdir(REPO)  # the config's split files are relative to the repository
-    try:
-        return build_stores(tmp_path_factory.mktemp("learning"), default_config)
-    finally:
-        os.chdir(cwd)
+    return build_stores(tmp_path_factory.mktemp("learning"), default_config, base_dir=REPO)
 
 
 @pytest.mark.parametrize("posenet", ["baseline", "attention"])

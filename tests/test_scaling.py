@@ -2,11 +2,7 @@
 
 from __future__ import annotations
 
-import resource
-import subprocess
-import time
-
-from paper_scale import N_TRAIN_DRIVES, job_counts, make_workdir, plan_command, plan_env
+from paper_scale import N_TRAIN_DRIVES, job_counts, make_workdir, timed_plan
 
 # Not a timing: a guard against a real regression (planning that went quadratic,
 # a rule that globs the tree per job). How long planning takes is measured by
@@ -17,14 +13,7 @@ PLANNING_GUARD_S = 60.0
 
 def test_the_paper_scale_dag_plans_every_job(tmp_path):
     configfile = make_workdir(tmp_path)
-    # the planner's own CPU time (user + sys of the child), whatever else shares the cores
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    res = subprocess.run(plan_command(tmp_path, configfile), capture_output=True, text=True, env=plan_env(),
-                         cwd=tmp_path)
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    seconds = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    res, wall, seconds = timed_plan(tmp_path, configfile)  # seconds: the planner's own CPU
     assert res.returncode == 0, res.stderr[-3000:]
     jobs = job_counts(res.stdout)
     seqs, vk = 11, 6

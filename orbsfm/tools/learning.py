@@ -13,7 +13,7 @@ and the total turn beside the true one.
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -66,13 +66,14 @@ class Stores:
 
 
 def build_stores(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence[int] = HELD_OUT_SEEDS,
-                 route_frames: int | None = None) -> Stores:
+                 route_frames: int | None = None, base_dir: Path = Path(".")) -> Stores:
     """Render, prepare and ORB-cache the default's training drives and unseen routes under ``root``.
 
     Args:
         config: a synthetic config (``config/config.yaml``): its ``synthetic``,
             ``datasets.kitti_raw``, ``prepare`` and ``orb`` sections are used.
         held_out_seeds: odometry route seeds (100 frames, with a turn and a stop).
+        base_dir: the folder the config's relative paths (the split lists) are read from.
     """
     from orbsfm.core.splits import moving_frames
     from orbsfm.io import kitti_odometry, kitti_raw
@@ -86,7 +87,7 @@ def build_stores(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence
     native = tuple(syn["native_size"])
     size = (config["prepare"]["width"], config["prepare"]["height"])
     orb = OrbParams.from_mapping(config["orb"])
-    test = {line.split("#")[0].strip() for line in Path(raw["test_scenes"]).read_text().splitlines()}
+    test = {line.split("#")[0].strip() for line in (Path(base_dir) / raw["test_scenes"]).read_text().splitlines()}
     date = syn["kitti_raw"]["date"]
     raw_root = root / "kitti_raw"
     layouts.write_kitti_raw_calib(raw_root / date, native)
@@ -162,4 +163,4 @@ def learning_curve(options, stores: Stores, every: int, out: Path, device: str =
         trainer.train(stop_at=stop, progress=False)
         seconds += time.perf_counter() - t0
         trainer.pose_net.swap_weight = 1.0  # as every stage after training sees it
-        yield stop, seconds, score_routes(trainer.pose_net, stores.routes, options.densify.__dict__)
+        yield stop, seconds, score_routes(trainer.pose_net, stores.routes, asdict(options.densify))
