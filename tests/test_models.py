@@ -324,3 +324,63 @@ def test_mirror_posenet_gives_the_mirrored_motion_for_mirrored_frames(kind):
     with torch.no_grad():
         straight = net(sym, sym_orb)
     assert straight[:, [0, 4, 5]].abs().max() <= 1e-7
+
+
+def _sparse_orb(b: int, h: int, w: int, n: int, seed: int = 0) -> torch.Tensor:
+    """(b, 66, h, w) maps shaped like densified ORB: flag 1 and 32 bytes at n pixels a frame, corners included."""
+    g = torch.Generator().manual_seed(seed)
+    orb = torch.zeros(b, 66, h, w)
+    for i in range(b):
+        for c in (0, 33):
+            ys = torch.cat([torch.tensor([0, 0, h - 1, h - 1]), torch.randint(0, h, (n,), generator=g)])
+            xs = torch.cat([torch.tensor([0, w - 1, 0, w - 1]), torch.randint(0, w, (n,), generator=g)])
+            orb[i, c, ys, xs] = 1.0
+            orb[i, c + 1: c + 33, ys, xs] = torch.randint(0, 256, (32, len(ys)), generator=g).float() / 255
+    return orb
+
+
+@pytest.mark.parametrize("dense, flags, stride, size", [
+    (6, (6, 39), 2, (64, 128)), (0, (0, 33), 2, (63, 97)), (6, None, 1, (32, 40)), (0, None, 3, (50, 61))])
+def test_sparse_input_conv_equals_the_dense_conv_and_its_weight_gradient(dense, flags, stride, size):
+    from orbsfm.models.encoders import SparseInputConv2d
+
+    torch.manual_seed(0)
+    h, w = size
+    x = torch.cat([torch.randn(3, dense, h, w), _sparse_orb(3, h, w, 40)], 1)
+    conv = SparseInputConv2d(dense + 66, 8, 7, stride=stride, padding=3, bias=True, dense_channels=dense,
+                             flag_channels=flags)
+    reference = torch.nn.functional.conv2d(x, conv.weight, conv.bias, stride, 3)
+    out = conv(x)
+    assert out.shape == reference.shape
+    torch.testing.assert_close(out, reference, rtol=1e-5, atol=1e-5)
+    (g_sparse,) = torch.autograd.grad((out * reference.detach()).sum(), conv.weight)
+    (g_dense,) = torch.autograd.grad((reference * reference.detach()).sum(), conv.weight)
+    torch.testing.assert_close(g_sparse, g_dense, rtol=1e-4, atol=1e-3)
+
+
+def test_sparse_input_conv_takes_the_dense_path_for_dense_input_and_checks_its_channels():
+    from orbsfm.models.encoders import SparseInputConv2d
+
+    conv = SparseInputConv2d(66, 4, 3, padding=1, dense_channels=0)
+    x = torch.rand(2, 66, 16, 16)  # every pixel non-zero: above max_density
+    torch.testing.assert_close(conv(x), torch.nn.functional.conv2d(x, conv.weight, conv.bias, 1, 1))
+    with pytest.raises(ValueError, match="flag_channels"):
+        SparseInputConv2d(72, 4, 3, dense_channels=6, flag_channels=(0,))
+    with pytest.raises(RuntimeError):
+        conv(torch.zeros(2, 6, 16, 16))
+
+
+@pytest.mark.parametrize("kind", ["concat", "attention"])
+def test_orb_posenets_read_only_the_keypoints_and_give_the_dense_result(kind):
+    from orbsfm.models.encoders import SparseInputConv2d
+
+    torch.manual_seed(0)
+    net = make_posenet(kind, width=0.25, antisymmetric=True, mirror=True).eval()
+    sparse_convs = [m for m in net.modules() if isinstance(m, SparseInputConv2d)]
+    assert len(sparse_convs) == 1
+    rgb, orb = torch.randn(2, 6, 64, 128), _sparse_orb(2, 64, 128, 150)
+    with torch.no_grad():
+        sparse = net(rgb, orb)
+        sparse_convs[0].max_density = -1.0  # force the dense convolution
+        dense = net(rgb, orb)
+    torch.testing.assert_close(sparse, dense, rtol=1e-4, atol=1e-6)

@@ -16,6 +16,7 @@ import math
 from pathlib import Path
 
 import torch
+import torch.nn.functional as F
 import torchvision
 from torch import nn
 
@@ -30,6 +31,89 @@ _RESNETS = {
 
 
 _BLOCKS = {18: (2, 2, 2, 2), 34: (3, 4, 6, 3)}  # BasicBlocks per layer
+
+
+class SparseInputConv2d(nn.Conv2d):
+    """``nn.Conv2d`` for inputs whose channels from ``dense_channels`` on are zero at most pixels.
+
+    The ORB maps a PoseNet reads are non-zero only at keypoints (about 150 of
+    8,192 pixels a frame at 128x64, 1,000 of 212,992 at 832x256), so the first
+    convolution over them is computed from the keypoints alone: each keypoint's
+    channel vector times the kernel taps that reach it, scatter-added into the
+    output. The result is ``conv2d`` up to the order of float additions; the
+    parameters, their names and initialisation are ``nn.Conv2d``'s, so state
+    dicts move between the two unchanged. torch's sparse tensors have no
+    strided convolution, hence this hand-written one.
+
+    Args:
+        dense_channels: leading input channels treated as dense (6 RGB channels
+            before the ORB maps in the concatenate PoseNet; 0 for an ORB encoder).
+        flag_channels: input channels that are non-zero wherever any channel
+            after ``dense_channels`` is (the keypoint flags of ORB maps): the
+            keypoints are found from these alone. None: from every channel, a
+            pass over the whole input that costs as much as the rest.
+        max_density: above this fraction of non-zero pixels the ordinary dense
+            convolution is used.
+        Other arguments as ``nn.Conv2d`` (no groups or dilation).
+    """
+
+    def __init__(self, in_channels: int, out_channels: int, kernel_size: int, stride: int = 1, padding: int = 0,
+                 bias: bool = True, dense_channels: int = 0, flag_channels: tuple[int, ...] | None = None,
+                 max_density: float = 0.1) -> None:
+        super().__init__(in_channels, out_channels, kernel_size, stride=stride, padding=padding, bias=bias)
+        if not 0 <= dense_channels < in_channels:
+            raise ValueError(f"dense_channels must be in [0, {in_channels}), got {dense_channels}")
+        if flag_channels is not None and not all(dense_channels <= c < in_channels for c in flag_channels):
+            raise ValueError(f"flag_channels must lie in [{dense_channels}, {in_channels}), got {flag_channels}")
+        self.dense_channels, self.max_density = dense_channels, max_density
+        self.flag_channels = None if flag_channels is None else tuple(flag_channels)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """``conv2d(x)``.
+
+        Args:
+            x: (B, in_channels, H, W).
+
+        Returns:
+            (B, out_channels, Ho, Wo), as ``nn.Conv2d`` gives.
+        """
+        if x.dim() != 4 or x.shape[1] != self.in_channels:
+            return super().forward(x)  # nn.Conv2d's own error
+        d = self.dense_channels
+        tail = x[:, d:]
+        flags = tail if self.flag_channels is None else x[:, list(self.flag_channels)]
+        hit = flags.ne(0).any(1)  # (B, H, W): pixels with a keypoint
+        if hit.sum().item() > self.max_density * hit.numel():
+            return super().forward(x)
+        (kh, kw), (sh, sw), (ph, pw) = self.kernel_size, self.stride, self.padding
+        b, _, h, w = x.shape
+        ho, wo = (h + 2 * ph - kh) // sh + 1, (w + 2 * pw - kw) // sw + 1
+        rows = torch.zeros(b * ho * wo + 1, self.out_channels, dtype=x.dtype, device=x.device)  # + a sink row
+        bi, yi, xi = hit.nonzero(as_tuple=True)
+        feats = tail[bi, :, yi, xi]  # (N, C_tail)
+        weight = self.weight[:, d:]
+        # tap dy reaches output row (y + ph - dy) / sh when that is whole: split the keypoints by
+        # (y + ph) mod sh and (x + pw) mod sw, each class meeting its own subset of taps
+        for ry in range(sh):
+            for rx in range(sw):
+                sel = ((yi + ph) % sh == ry) & ((xi + pw) % sw == rx)
+                if not sel.any():
+                    continue
+                dys, dxs = torch.arange(ry, kh, sh, device=x.device), torch.arange(rx, kw, sw, device=x.device)
+                taps = weight[:, :, ry::sh, rx::sw]  # (O, C_tail, ny, nx)
+                contrib = feats[sel] @ taps.permute(1, 2, 3, 0).reshape(taps.shape[1], -1)  # (n, ny * nx * O)
+                oy = (yi[sel, None] + ph - dys) // sh  # (n, ny)
+                ox = (xi[sel, None] + pw - dxs) // sw  # (n, nx)
+                inside = ((oy >= 0) & (oy < ho))[:, :, None] & ((ox >= 0) & (ox < wo))[:, None, :]
+                index = (bi[sel, None, None] * ho + oy[:, :, None]) * wo + ox[:, None, :]
+                index = torch.where(inside, index, b * ho * wo)  # taps that fall outside go to the sink
+                rows = rows.index_add(0, index.reshape(-1), contrib.reshape(-1, self.out_channels).to(rows.dtype))
+        out = rows[:-1].reshape(b, ho, wo, self.out_channels).permute(0, 3, 1, 2)
+        if d:
+            out = out + F.conv2d(x[:, :d], self.weight[:, :d], None, self.stride, self.padding)
+        if self.bias is not None:
+            out = out + self.bias[:, None, None]
+        return out
 
 
 def _narrow_resnet(blocks: tuple[int, ...], base: int) -> nn.Module:
@@ -75,6 +159,10 @@ class ResNetEncoder(nn.Module):
         width: channel multiplier of the ResNet-18/34 BasicBlock stack; 1.0 is
             torchvision's network, 0.25 gives channels 16-128 (the synthetic
             default's, a quarter of the cost per pixel squared).
+        sparse_from: input channels from this one on are mostly zero (ORB
+            maps): the first conv is a :class:`SparseInputConv2d`. None: dense.
+        flag_channels: with ``sparse_from``, the channels that flag the
+            non-zero pixels (see :class:`SparseInputConv2d`).
 
     Attributes:
         num_ch_enc: channels of the 5 outputs, ``[64, 64, 128, 256, 512]`` for
@@ -82,7 +170,8 @@ class ResNetEncoder(nn.Module):
             times ``width``.
     """
 
-    def __init__(self, depth: int, in_channels: int, width: float = 1.0) -> None:
+    def __init__(self, depth: int, in_channels: int, width: float = 1.0, sparse_from: int | None = None,
+                 flag_channels: tuple[int, ...] | None = None) -> None:
         super().__init__()
         if depth not in _RESNETS:
             raise ValueError(f"ResNet depth must be one of {sorted(_RESNETS)}, got {depth!r}")
@@ -95,7 +184,12 @@ class ResNetEncoder(nn.Module):
         base = int(64 * width)
         net = (getattr(torchvision.models, name)(weights=None) if width == 1.0
                else _narrow_resnet(_BLOCKS[depth], base))
-        if in_channels != 3:
+        if sparse_from is not None:
+            conv1 = SparseInputConv2d(in_channels, base, kernel_size=7, stride=2, padding=3, bias=False,
+                                      dense_channels=sparse_from, flag_channels=flag_channels)
+            nn.init.kaiming_normal_(conv1.weight, mode="fan_out", nonlinearity="relu")  # torchvision's init
+            net.conv1 = conv1
+        elif in_channels != 3:
             conv1 = nn.Conv2d(in_channels, base, kernel_size=7, stride=2, padding=3, bias=False)
             nn.init.kaiming_normal_(conv1.weight, mode="fan_out", nonlinearity="relu")  # torchvision's init
             net.conv1 = conv1
@@ -189,7 +283,8 @@ def load_imagenet(encoder: ResNetEncoder, path: str | Path) -> None:
 
 
 def resnet_encoder(depth: int, in_channels: int, pretrained_path: str | Path | None = None,
-                   width: float = 1.0) -> ResNetEncoder:
+                   width: float = 1.0, sparse_from: int | None = None,
+                   flag_channels: tuple[int, ...] | None = None) -> ResNetEncoder:
     """A :class:`ResNetEncoder`, optionally ImageNet-initialised from a local file.
 
     Args:
@@ -202,13 +297,14 @@ def resnet_encoder(depth: int, in_channels: int, pretrained_path: str | Path | N
 
         width: channel multiplier (see :class:`ResNetEncoder`); ImageNet
             weights exist only for 1.0.
+        sparse_from, flag_channels: see :class:`ResNetEncoder`.
 
     Returns:
         the encoder; ``forward(x: (B, in_channels, H, W))`` returns 5 maps.
     """
     if pretrained_path is not None and width != 1.0:
         raise ValueError(f"ImageNet weights fit width 1.0 only, got width {width} with {pretrained_path}")
-    encoder = ResNetEncoder(depth, in_channels, width)
+    encoder = ResNetEncoder(depth, in_channels, width, sparse_from, flag_channels)
     if pretrained_path is not None:
         load_imagenet(encoder, pretrained_path)
     return encoder

@@ -238,7 +238,10 @@ class PoseNetConcat(_PoseNet):
                  mirror: bool = False) -> None:
         super().__init__()
         self.antisymmetric, self.mirror = antisymmetric, mirror
-        self.encoder = resnet_encoder(18, self.in_channels, pretrained_path, width=width)
+        # the ORB channels' first conv reads only the keypoints (found from the two flag channels)
+        self.encoder = resnet_encoder(18, self.in_channels, pretrained_path, width=width,
+                                      sparse_from=2 * RGB_CHANNELS,
+                                      flag_channels=(2 * RGB_CHANNELS, 2 * RGB_CHANNELS + ORB_CHANNELS))
         self.decoder = PoseDecoder(num_inputs=1, in_channels=self.encoder.num_ch_enc[-1], hidden=int(256 * width),
                                    scale=scale)
 
@@ -345,7 +348,8 @@ class PoseNetAttention(_PoseNet):
         super().__init__()
         self.antisymmetric, self.mirror = antisymmetric, mirror
         self.rgb_encoder = resnet_encoder(18, 2 * RGB_CHANNELS, pretrained_path, width=width)
-        self.orb_encoder = resnet_encoder(18, 2 * ORB_CHANNELS, pretrained_path, width=width)
+        self.orb_encoder = resnet_encoder(18, 2 * ORB_CHANNELS, pretrained_path, width=width,
+                                          sparse_from=0, flag_channels=(0, ORB_CHANNELS))
         c = self.rgb_encoder.num_ch_enc[-1]
         self.attention = CrossAttention(channels=c, dim=int(128 * width), heads=8)
         self.decoder = PoseDecoder(num_inputs=2, in_channels=c, hidden=int(256 * width), scale=scale)
@@ -383,7 +387,6 @@ class PoseNetAttention(_PoseNet):
     def _pose(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
         f_rgb, attended, _ = self._attend(rgb_pair, orb_pair)
         return self.decoder([f_rgb, attended])
-        return (pose, weights) if return_attention else pose
 
 
 POSENETS = {"baseline": PoseNetBaseline, "concat": PoseNetConcat, "attention": PoseNetAttention}
