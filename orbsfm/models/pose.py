@@ -107,15 +107,41 @@ def _check_same_size(name: str, rgb_pair: torch.Tensor, orb_pair: torch.Tensor) 
         )
 
 
-def _both_orders(core, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
-    """``core`` on the pairs as given and with their two frames swapped, in one batch.
+def _variants(x: torch.Tensor, swap: torch.Tensor | None, mirror: bool) -> torch.Tensor:
+    """``x`` and the variants a symmetric PoseNet reads, stacked along the batch.
 
-    Returns (forward (B, ...), swapped (B, ...)) of whatever ``core`` returns.
+    Args:
+        x: (B, C, H, W) pairs.
+        swap: (C,) channel order that exchanges the pair's two frames, or None.
+        mirror: also every pair mirrored left-right.
+
+    Returns:
+        (kB, C, H, W), k = 1, 2 or 4: ``[x, x[:, swap], flip(x), flip(x[:, swap])]``
+        without the parts not asked for. Each variant is written once into one
+        tensor: half the time of concatenating them (the ORB maps make these copies
+        a tenth of a training step).
     """
-    swap = lambda x: torch.cat([x[:, x.shape[1] // 2:], x[:, : x.shape[1] // 2]], 1)
-    orb2 = None if orb_pair is None else torch.cat([orb_pair, swap(orb_pair)])
-    out = core(torch.cat([rgb_pair, swap(rgb_pair)]), orb2)
-    return out.chunk(2)
+    b, k = x.shape[0], (1 + (swap is not None)) * (1 + mirror)
+    if k == 1:
+        return x
+    out = x.new_empty((k * b, *x.shape[1:]))
+    out[:b] = x
+    if swap is not None:
+        out[b:2 * b] = x[:, swap]
+    if mirror:
+        half = k * b // 2
+        out[half:] = out[:half].flip(-1)
+    return out
+
+
+def _swap_index(*groups: int, device: torch.device | None = None) -> torch.Tensor:
+    """Channel order exchanging the two frames of each group of ``2 c`` channels: [t (c), s (c)] -> [s, t]."""
+    index, start = [], 0
+    for size in groups:
+        half = size // 2
+        index += [start + half + i for i in range(half)] + [start + i for i in range(half)]
+        start += size
+    return torch.tensor(index, device=device)
 
 
 # sign of [tx, ty, tz, rx, ry, rz] under a left-right mirror M = diag(-1, 1, 1) of
@@ -149,7 +175,13 @@ class _PoseNet(nn.Module):
     mirror = False
     swap_weight = 1.0  # lambda in (g(t, s) - lambda g(s, t)) / (1 + lambda); training may ramp it up to 1
 
-    def _pose(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
+    def _inputs(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None
+                ) -> list[tuple[torch.Tensor, tuple[int, ...]]]:
+        """The tensors :meth:`_pose` reads, each with its groups of ``2 c`` channels ([t (c), s (c)])."""
+        raise NotImplementedError
+
+    def _pose(self, *inputs: torch.Tensor) -> torch.Tensor:
+        """(N, 6) from the tensors of :meth:`_inputs` (or their variants), N pairs."""
         raise NotImplementedError
 
     def forward_and_reverse(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None
@@ -165,21 +197,24 @@ class _PoseNet(nn.Module):
         if not self.antisymmetric:
             raise ValueError("forward_and_reverse needs an antisymmetric PoseNet")
         lam = self.swap_weight
-        g_ts, g_st = _both_orders(self._mirrored, rgb_pair, orb_pair)
+        g_ts, g_st = self._symmetric(rgb_pair, orb_pair, swap=True).chunk(2)
         return (g_ts - lam * g_st) / (1 + lam), (g_st - lam * g_ts) / (1 + lam)
 
-    def _mirrored(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
-        """g, or with ``mirror`` (g(x) + S g(mirror(x))) / 2: the order-blind core."""
+    def _symmetric(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None, swap: bool) -> torch.Tensor:
+        """g on the pairs (and, with ``swap``, on the swapped pairs after them: (2B, 6)); with
+        ``mirror`` each is (g(x) + S g(mirror(x))) / 2. The order-blind core."""
+        inputs = [_variants(x, _swap_index(*groups, device=x.device) if swap else None, self.mirror)
+                  for x, groups in self._inputs(rgb_pair, orb_pair)]
+        g = self._pose(*inputs)
         if not self.mirror:
-            return self._pose(rgb_pair, orb_pair)
-        orb2 = None if orb_pair is None else torch.cat([orb_pair, orb_pair.flip(-1)])
-        plain, mirrored = self._pose(torch.cat([rgb_pair, rgb_pair.flip(-1)]), orb2).chunk(2)
+            return g
+        plain, mirrored = g.chunk(2)
         return (plain + mirrored * plain.new_tensor(MIRROR_SIGNS)) / 2
 
     def _output(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
         if self.antisymmetric:
             return self.forward_and_reverse(rgb_pair, orb_pair)[0]
-        return self._mirrored(rgb_pair, orb_pair)
+        return self._symmetric(rgb_pair, orb_pair, swap=False)
 
 
 class PoseNetBaseline(_PoseNet):
@@ -215,7 +250,10 @@ class PoseNetBaseline(_PoseNet):
         _check_pair("PoseNetBaseline", rgb_pair, 2 * RGB_CHANNELS, "rgb_pair")
         return self._output(rgb_pair, None)
 
-    def _pose(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
+    def _inputs(self, rgb_pair, orb_pair):
+        return [(rgb_pair, (2 * RGB_CHANNELS,))]
+
+    def _pose(self, rgb_pair: torch.Tensor) -> torch.Tensor:
         return self.decoder([self.encoder(rgb_pair)[-1]])
 
 
@@ -260,8 +298,10 @@ class PoseNetConcat(_PoseNet):
         _check_same_size("PoseNetConcat", rgb_pair, orb_pair)
         return self._output(rgb_pair, orb_pair)
 
-    def _pose(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
-        x = torch.cat([rgb_pair, orb_pair], dim=1)  # (B, 72, H, W)
+    def _inputs(self, rgb_pair, orb_pair):
+        return [(torch.cat([rgb_pair, orb_pair], dim=1), (2 * RGB_CHANNELS, 2 * ORB_CHANNELS))]  # (B, 72, H, W)
+
+    def _pose(self, x: torch.Tensor) -> torch.Tensor:
         return self.decoder([self.encoder(x)[-1]])
 
 
@@ -384,7 +424,10 @@ class PoseNetAttention(_PoseNet):
         attended, weights = self.attention(f_orb, f_rgb)
         return f_rgb, attended, weights
 
-    def _pose(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None) -> torch.Tensor:
+    def _inputs(self, rgb_pair, orb_pair):
+        return [(rgb_pair, (2 * RGB_CHANNELS,)), (orb_pair, (2 * ORB_CHANNELS,))]
+
+    def _pose(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor) -> torch.Tensor:
         f_rgb, attended, _ = self._attend(rgb_pair, orb_pair)
         return self.decoder([f_rgb, attended])
 
