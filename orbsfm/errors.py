@@ -25,13 +25,36 @@ class ConfigError(OrbsfmError):
     """The configuration does not match the schema or names missing folders."""
 
 
+class InvalidValueError(OrbsfmError, ValueError):
+    """A value fails a deliberate check: an option, an argument, an array's shape.
+
+    The message names the option or argument, then what is wrong. A
+    ``ValueError`` too, so callers of the library may catch either.
+    """
+
+
+class InvalidKeyError(OrbsfmError, KeyError):
+    """A state dict or mapping has a key that the check does not know (a ``KeyError`` too)."""
+
+    def __str__(self) -> str:  # KeyError quotes its message; this is a sentence
+        return str(self.args[0]) if self.args else ""
+
+
+class NonFiniteError(OrbsfmError, FloatingPointError):
+    """A loss or estimate became NaN or infinite (a ``FloatingPointError`` too)."""
+
+
+class IncompleteWriteError(OrbsfmError, RuntimeError):
+    """A writer was closed before every frame was written; the message names the store."""
+
+
 def check_known_fields(cls: type, values: "dict", what: str) -> None:
     """Raise ValueError naming keys of ``values`` that are not fields of dataclass ``cls``."""
     from dataclasses import fields
 
     unknown = set(values) - {f.name for f in fields(cls)}
     if unknown:
-        raise ValueError(f"unknown {what}(s): {sorted(unknown)}")
+        raise InvalidValueError(f"unknown {what}(s): {sorted(unknown)}")
 
 
 def dataclass_from_mapping(cls: type, values: "dict", what: str, nested: "dict[str, type]"):

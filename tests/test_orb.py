@@ -14,7 +14,8 @@ import torch
 
 from orbsfm.io.images import read_rgb
 from orbsfm.io.sequence import SequenceSource
-from orbsfm.io.store import PreparedWriter, atomic_directory, open_prepared
+from orbsfm.io.atomic import atomic_directory
+from orbsfm.io.store import PreparedWriter, open_prepared
 from orbsfm.orb.dense import densify, flip_dense
 from orbsfm.orb.extract import extract_sequence, make_detector
 from orbsfm.orb.params import OrbParams, orb_id

@@ -19,69 +19,38 @@ from orbsfm.orb.params import OrbParams, orb_id
 
 pytestmark = pytest.mark.workflow
 
-TINY = {
-    "synthetic": {
-        "root": "data/synthetic", "seed": 3, "native_size": [621, 188],
-        "kitti_raw": {"date": "2011_09_26", "drives": ["0001", "0002", "0005"], "frames": 5},
-        "kitti_odometry": {"sequences": ["00"], "frames": 5},
-        "vkitti2": {"scenes": ["01"], "conditions": ["clone", "fog"], "frames": 5},
-    },
-    "datasets": {
-        "kitti_raw": {"root": "data/synthetic/kitti_raw", "drives": "auto", "cameras": ["02", "03"],
-                      "test_scenes": "config/splits/eigen_test_scenes.txt", "static_frames": None,
-                      "min_speed_mps": 0.5, "val_fraction": 0.1, "split_seed": 8964,
-                      "odometry_mapping": "config/splits/odometry_to_raw.yaml"},
-        "kitti_odometry": {"root": "data/synthetic/kitti_odometry", "sequences": ["00"], "camera": 2},
-        "vkitti2": {"root": "data/synthetic/vkitti2", "scenes": ["01"], "conditions": ["clone", "fog"], "camera": 0},
-    },
-    "prepare": {"width": 128, "height": 64, "interpolation": "area"},
-    # the synthetic default's ORB values for 64-row frames
-    "orb": {"nfeatures": 1000, "scale_factor": 2.0, "nlevels": 3, "edge_threshold": 8, "first_level": 0,
-            "wta_k": 2, "score_type": "harris", "patch_size": 15, "fast_threshold": 20, "gray": "rgb"},
-}
-TINY["training"] = {
-    "defaults": {"depth_encoder": 18, "iterations": 2, "batch_size": 2, "num_workers": 0, "val_every": 2,
-                 "val_snippets": 2, "checkpoint_every": 1},
-    "runs": {"baseline": {"posenet": "baseline"}, "attention": {"posenet": "attention"}},
-}
-TINY["adaptation"] = {"soa": {"iterations": 1}}  # one step between two looks: the cheapest real SOA
-TINY["tables"] = {
-    "paper": "config/paper_tables.yaml",
-    "table1": {"methods": ["baseline/none", "baseline/soa", "attention/none", "attention/soa"],
-               "constant_velocity": True},
-    # the first variant is `soa` itself (no new job); the second turns selection off
-    "table2": {"run": "attention", "base": "soa", "sequences": ["00"],
-               "variants": [{"selective": True}, {"selective": False}]},
-    "table3": {"methods": ["baseline/none", "attention/none", "attention/soa"], "constant_velocity": True},
-}
-TINY["figures"] = {"attention": {"run": "attention", "sequences": ["kitti_odometry/00"], "frames": [0, 2],
-                                 "intervals": [1, 3]}}
+TINY_CONFIG = ".test/config/config.yaml"  # the workflow's test world, runnable by anyone
+TINY = yaml.safe_load((REPO / TINY_CONFIG).read_text())
 ORB_ID = orb_id(OrbParams.from_mapping(TINY["orb"]))
 # what an ORB change reruns: every cache, and the attention run (3 predictions, 3 + 1 adaptations, tables, figures)
 ORB_RUN_JOBS = {"orb": 7, "train": 1, "infer": 3, "adapt": 4, "evaluate": 7, "table": 3, "plot_trajectories": 3,
                 "plot_attention": 1}
 
 
-def snakemake(workdir: Path, *args: str, config: str = "tiny.yaml") -> subprocess.CompletedProcess:
+def snakemake(workdir: Path, *args: str, config: str = TINY_CONFIG) -> subprocess.CompletedProcess:
     # --configfile takes several values: keep it last, after the targets
     cmd = [sys.executable, "-m", "snakemake", "-s", str(workdir / "Snakefile"), "-d", str(workdir), *args,
-           "--configfile", str(workdir / "config" / config)]
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+           "--configfile", str(workdir / config)]
+    # no venv on the PATH, as when `.venv/bin/snakemake` is typed in a plain shell: the workflow finds `orbsfm`
+    venv_bin = str(Path(sys.executable).parent)
+    path = os.pathsep.join(p for p in os.environ["PATH"].split(os.pathsep) if p != venv_bin)
+    env = {**os.environ, "PATH": path}
+    env.pop("VIRTUAL_ENV", None)
     return subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=workdir)
 
 
 def planned(workdir: Path, changes: dict | None = None, *targets: str) -> dict[str, int]:
     """Jobs a dry run would execute, by rule (with ``changes`` merged into the config)."""
-    config = "tiny.yaml"
+    config = TINY_CONFIG
     if changes:
-        cfg = yaml.safe_load((workdir / "config" / "tiny.yaml").read_text())
+        cfg = yaml.safe_load((workdir / TINY_CONFIG).read_text())
         for keys, value in changes.items():
             node = cfg
             for k in keys[:-1]:
                 node = node[k]
             node[keys[-1]] = value
         (workdir / "config" / "changed.yaml").write_text(yaml.safe_dump(cfg))
-        config = "changed.yaml"
+        config = "config/changed.yaml"
     res = snakemake(workdir, *targets, "-n", "--quiet", "rules", config=config)
     assert res.returncode == 0, res.stderr
     counts = {}
@@ -96,10 +65,9 @@ def planned(workdir: Path, changes: dict | None = None, *targets: str) -> dict[s
 def workdir(tmp_path_factory) -> Path:
     """A copy of the workflow and package (so tests may edit its sources), run once."""
     wd = tmp_path_factory.mktemp("workflow")
-    for name in ("config", "workflow", "envs", "orbsfm"):
+    for name in ("config", "workflow", "envs", "orbsfm", ".test"):
         shutil.copytree(REPO / name, wd / name, ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copy(REPO / "Snakefile", wd / "Snakefile")
-    (wd / "config" / "tiny.yaml").write_text(yaml.safe_dump(TINY))
     res = snakemake(wd, "--cores", "2")
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     return wd
@@ -140,7 +108,7 @@ def test_an_orb_change_makes_a_new_cache_beside_the_old(workdir):
     jobs = planned(workdir, {("orb", "nfeatures"): 500})
     # the baseline PoseNet reads no ORB: only the attention run trains and predicts again
     assert jobs == ORB_RUN_JOBS
-    res = snakemake(workdir, "-n", config="changed.yaml")
+    res = snakemake(workdir, "-n", config="config/changed.yaml")
     assert "orb/" + ORB_ID not in res.stdout and res.stdout.count("orb/") >= 7
 
 

@@ -9,7 +9,7 @@ import json
 from dataclasses import asdict, dataclass, field
 from typing import Any, Mapping
 
-from orbsfm.errors import dataclass_from_mapping
+from orbsfm.errors import InvalidValueError, dataclass_from_mapping
 from orbsfm.train.options import LossWeights
 
 SELECTION_LOSSES = ("photometric+geometry", "photometric")
@@ -57,14 +57,16 @@ class SoaOptions:
     pairs: str = "target_first"
 
     def __post_init__(self) -> None:
+        if not self.lr > 0:
+            raise InvalidValueError(f"lr must be positive, got {self.lr}")
         if self.snippet_length < 2:
-            raise ValueError(f"snippet_length must be >= 2, got {self.snippet_length}")
+            raise InvalidValueError(f"snippet_length must be >= 2, got {self.snippet_length}")
         if self.iterations < 0:
-            raise ValueError(f"iterations must be >= 0, got {self.iterations}")
+            raise InvalidValueError(f"iterations must be >= 0, got {self.iterations}")
         for name, allowed in (("selection_loss", SELECTION_LOSSES), ("adapt", ADAPT), ("batchnorm", BATCHNORM),
                               ("pairs", PAIRS)):
             if getattr(self, name) not in allowed:
-                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
+                raise InvalidValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> "SoaOptions":

@@ -26,6 +26,7 @@ import numpy as np
 import torch
 
 from orbsfm.adapt.options import SoaOptions
+from orbsfm.errors import InvalidValueError, NonFiniteError
 from orbsfm.train.options import LossWeights
 
 __all__ = ["SoaOptions", "SoaRecord", "adapt_sequence", "adaptable_parameters", "snippet_losses"]
@@ -124,7 +125,7 @@ def adapt_sequence(depth_net: torch.nn.Module, pose_net: torch.nn.Module, snippe
     from orbsfm.infer.trajectory import batch_inputs
 
     if snippets.length != options.snippet_length:
-        raise ValueError(f"snippets have {snippets.length} frames, options say {options.snippet_length}")
+        raise InvalidValueError(f"snippets have {snippets.length} frames, options say {options.snippet_length}")
     L, k = options.snippet_length, options.iterations + 1  # k = passes here
     n_pairs = len(snippets) + L - 2
     rec = SoaRecord(np.full((n_pairs, k), np.nan), np.full((n_pairs, k), np.nan), np.full(n_pairs, -1),
@@ -155,7 +156,7 @@ def adapt_sequence(depth_net: torch.nn.Module, pose_net: torch.nn.Module, snippe
                 out = snippet_losses(depth_net, pose_net, rgb, net_rgb, orb, K, options.weights, options.pairs)
             sel = select(out)
             if not np.isfinite(sel):
-                raise FloatingPointError(f"non-finite SOA loss at pair {t}, pass {it}")
+                raise NonFiniteError(f"non-finite SOA loss at pair {t}, pass {it}")
             rec.losses[t, it], rec.update_losses[t, it] = sel, float(out["total"].detach())
             keep = sel < best if options.selective else True
             if keep or it == 0:

@@ -5,15 +5,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 from pathlib import Path
 
+from orbsfm.cli.arguments import positive
 from orbsfm.errors import InputError
 from orbsfm.evaluate.metrics import evaluate
+from orbsfm.io.atomic import write_text
 from orbsfm.io.poses import read_pose_file
 
 
 def run(args: argparse.Namespace) -> int:
+    positive(args.lengths, "--lengths")
     gt = read_pose_file(args.gt)
     pred = read_pose_file(args.pred)
     if pred.frames[-1] >= len(gt):
@@ -26,21 +28,14 @@ def run(args: argparse.Namespace) -> int:
     record = {"gt": str(gt.path), "pred": str(pred.path), **res.to_dict()}
     record = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in record.items()}
     if args.segments:
-        _atomic_write(Path(args.segments), res.per_segment.to_text())
+        write_text(Path(args.segments), res.per_segment.to_text())
     if args.out:
-        _atomic_write(Path(args.out), json.dumps(record, indent=2) + "\n")
+        write_text(Path(args.out), json.dumps(record, indent=2) + "\n")
     if args.json:
         print(json.dumps(record))
     else:
         print(_table(record))
     return 0
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def _table(r: dict) -> str:

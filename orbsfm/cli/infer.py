@@ -10,14 +10,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
+from orbsfm.cli.arguments import options_from
 from orbsfm.data.snippets import SnippetDataset
 from orbsfm.errors import InputError
 from orbsfm.infer.trajectory import Prediction, load_networks
+from orbsfm.io.atomic import atomic_path
 from orbsfm.io.poses import write_pose_file
 from orbsfm.io.store import open_prepared
 
@@ -33,9 +34,7 @@ def _write_record(path: Path, pred: Prediction, attrs: dict, groups: dict[str, d
 
     from orbsfm.tools.provenance import provenance
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with h5py.File(tmp, "w") as f:
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         for name, value in (("vectors", pred.vectors), ("relative", pred.relative), ("poses", pred.poses)):
             f.create_dataset(name, data=value)
         for gname, data in groups.items():
@@ -45,7 +44,6 @@ def _write_record(path: Path, pred: Prediction, attrs: dict, groups: dict[str, d
         for k, v in attrs.items():
             f.attrs[k] = v if isinstance(v, (int, float, str)) else json.dumps(v)
         f.attrs["provenance"] = json.dumps(provenance(attrs["stage"], {}, {}), default=str)
-    os.replace(tmp, path)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -56,6 +54,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.threads:
         torch.set_num_threads(args.threads)
+    if args.command == "adapt":  # the options first: a bad one fails before any file is read
+        from orbsfm.adapt.soa import SoaOptions
+
+        opt = options_from(args.options, "--options", SoaOptions.from_mapping)
     device = _device(args.device)
     depth_net, pose_net, train_opt = load_networks(args.checkpoint, device)
     store = open_prepared(args.store)
@@ -75,10 +77,9 @@ def run(args: argparse.Namespace) -> int:
                                   full=True)
         attrs["adapt_id"] = "none"
     else:
-        from orbsfm.adapt.soa import SoaOptions, adapt_sequence
+        from orbsfm.adapt.soa import adapt_sequence
         from orbsfm.train.checkpoint import save_checkpoint
 
-        opt = SoaOptions.from_mapping(json.loads(args.options))
         if len(store) < opt.snippet_length:
             raise InputError(Path(args.store), f"{len(store)} frames, fewer than a {opt.snippet_length}-frame snippet")
         vec, rec = adapt_sequence(depth_net, pose_net, SnippetDataset([args.store], orb, length=opt.snippet_length),

@@ -241,8 +241,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(importlib.import_module(args.module).run(args) or 0)
     except OrbsfmError as e:
-        print(f"orbsfm {args.command}: error: {e}", file=sys.stderr)
-        return 2
+        return _fail(args.command, str(e))
+    except OSError as e:  # a library's file error: one line with the path that caused it
+        if e.filename is None:
+            raise
+        where = f"{e.filename} -> {e.filename2}" if e.filename2 else e.filename
+        return _fail(args.command, f"{where}: {e.strerror or e}")
+
+
+def _fail(command: str, message: str) -> int:
+    """Print one line (a multi-line message folded) and return the exit status 2."""
+    print(f"orbsfm {command}: error: " + " ".join(message.split()), file=sys.stderr)
+    return 2
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import yaml
 
+from orbsfm.io.atomic import write_text
 from orbsfm.models.released import import_released
 from orbsfm.tables.hashing import content_hash
 from orbsfm.train.checkpoint import save_checkpoint
@@ -30,8 +31,6 @@ def run(args: argparse.Namespace) -> int:
         "pose": {"path": str(args.pose), "sha256": content_hash(args.pose)},
         "disp": {"path": str(args.disp), "sha256": content_hash(args.disp)},
         "note": "released ORB-SfMLearner weights renamed by orbsfm.models.released; not trained here"}}
-    tmp = out / ".config.yaml.tmp"
-    tmp.write_text(yaml.safe_dump(config, sort_keys=False))
-    tmp.replace(out / "config.yaml")
+    write_text(out / "config.yaml", yaml.safe_dump(config, sort_keys=False))
     print(f"{out}: released {args.posenet} PoseNet and ResNet-{args.depth_encoder} DispNet imported")
     return 0

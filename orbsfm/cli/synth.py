@@ -6,7 +6,10 @@ import argparse
 import importlib
 from pathlib import Path
 
+from orbsfm.cli.arguments import positive
+from orbsfm.errors import InvalidValueError
 from orbsfm.synth import layouts, rig
+from orbsfm.synth.render import CONDITIONS
 
 
 def _bar(total: int, desc: str, quiet: bool):
@@ -16,6 +19,12 @@ def _bar(total: int, desc: str, quiet: bool):
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.layout in ("kitti-raw-drive", "kitti-odometry", "vkitti2"):
+        positive(args.frames, "--frames")
+    if args.layout == "vkitti2":
+        unknown = sorted(set(args.conditions) - set(CONDITIONS))
+        if unknown:
+            raise InvalidValueError(f"--conditions: unknown {unknown}; the synthetic world renders {list(CONDITIONS)}")
     if args.layout == "kitti-raw-calib":
         layouts.write_kitti_raw_calib(Path(args.out), args.size)
     elif args.layout == "kitti-raw-drive":

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 
 import yaml
 
+from orbsfm.cli.arguments import json_option
 from orbsfm.errors import InputError
+from orbsfm.io.atomic import write_texts
 from orbsfm.tables.build import build_table, to_markdown
 from orbsfm.tables.provenance import ProvenanceGraph, audit
 
@@ -18,18 +19,6 @@ from orbsfm.tables.provenance import ProvenanceGraph, audit
 def provenance_path(table_csv: str | Path) -> Path:
     p = Path(table_csv)
     return p.with_name(p.name.removesuffix(".csv") + ".provenance.json")
-
-
-def _write_all(files: dict[Path, str]) -> None:
-    """Write every file to a temporary name first, then rename them all: no half-written table."""
-    tmps = {}
-    for path, text in files.items():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_text(text)
-        tmps[tmp] = path
-    for tmp, path in tmps.items():
-        os.replace(tmp, path)
 
 
 def trace(spec: dict) -> ProvenanceGraph:
@@ -56,16 +45,16 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _table(args: argparse.Namespace) -> int:
-    spec = json.loads(args.spec)
+    spec = json_option(args.spec, "--spec")
     table = build_table(spec)
     paper = yaml.safe_load(Path(spec["paper"]).read_text()) if spec.get("paper") else None
     md = to_markdown(table, paper, bool(spec.get("synthetic")))
     out = Path(args.out)
     md_path = out.with_suffix(".md")
     csv_text = table.to_csv()
-    _write_all({out: csv_text, md_path: md + "\n"})
+    write_texts({out: csv_text, md_path: md + "\n"})
     graph = trace(spec)
-    _write_all({provenance_path(out): json.dumps(graph.to_dict({"csv": str(out), "md": str(md_path)}), indent=1) + "\n"})
+    write_texts({provenance_path(out): json.dumps(graph.to_dict({"csv": str(out), "md": str(md_path)}), indent=1) + "\n"})
     print(md)
     return 0
 

@@ -10,11 +10,12 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import os
 import shutil
 from pathlib import Path
 
+from orbsfm.cli.arguments import options_from
 from orbsfm.data.snippets import SnippetDataset
+from orbsfm.io.atomic import atomic_path
 from orbsfm.train.options import RunOptions
 from orbsfm.train.trainer import Trainer
 
@@ -61,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.threads:
         torch.set_num_threads(args.threads)
-    opt = RunOptions.from_mapping(json.loads(args.options))
+    opt = options_from(args.options, "--options", RunOptions.from_mapping)
     manifest = json.loads(Path(args.manifest).read_text())
     prep_dir, orb_dir, out = Path(args.prepared_dir), Path(args.orb_dir), Path(args.out)
     train_set = SnippetDataset(*_stores(manifest["train"], prep_dir, orb_dir, opt.uses_orb))
@@ -82,9 +83,8 @@ def run(args: argparse.Namespace) -> int:
     elif not (work / "checkpoint_best.pt").exists():
         trainer.save_checkpoint("best")  # no validation drives: the last weights are the best we know
     for name in ("checkpoint_latest.pt", "checkpoint_best.pt", "log.csv", "config.yaml"):
-        tmp = out / f".{name}.tmp"
-        shutil.copyfile(work / name, tmp)
-        os.replace(tmp, out / name)
+        with atomic_path(out / name) as tmp:
+            shutil.copyfile(work / name, tmp)
     kept = ("the last weights" if opt.best == "last" or val_set is None
             else f"the lowest validation loss, {trainer.best_val:.5f}")
     print(f"{out}: {trainer.iteration} iterations; checkpoint_best.pt holds {kept}")

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from orbsfm.errors import InvalidValueError
+
 
 def scale_intrinsics(K: np.ndarray, src_size: tuple[int, int], dst_size: tuple[int, int]) -> np.ndarray:
     """Intrinsics of an image resized from ``src_size`` to ``dst_size``.
@@ -25,7 +27,7 @@ def scale_intrinsics(K: np.ndarray, src_size: tuple[int, int], dst_size: tuple[i
     """
     K = np.asarray(K, dtype=np.float64)
     if K.shape != (3, 3):
-        raise ValueError(f"K must have shape (3, 3), got {K.shape}")
+        raise InvalidValueError(f"K must have shape (3, 3), got {K.shape}")
     sx = dst_size[0] / src_size[0]
     sy = dst_size[1] / src_size[1]
     out = K.copy()
@@ -88,7 +90,7 @@ def _warp(image_b, depth_a, T_b_a, K_a, K_b):
 
     h, w = depth_a.shape
     if image_b.shape[:2] != (h, w):
-        raise ValueError(f"image_b must be (H, W, C) with H, W = {h, w}; got {image_b.shape}")
+        raise InvalidValueError(f"image_b must be (H, W, C) with H, W = {h, w}; got {image_b.shape}")
     map_x, map_y, valid, z = _reproject(depth_a, T_b_a, K_a, K_b)
     warped = cv2.remap(image_b.astype(np.float32), map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     if warped.ndim == 2:

@@ -7,6 +7,8 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from orbsfm.errors import InvalidValueError
+
 
 def moving_frames(speed: np.ndarray, timestamps: np.ndarray, min_speed: float) -> np.ndarray:
     """Indices of frames kept by the OXTS speed rule.
@@ -27,7 +29,7 @@ def moving_frames(speed: np.ndarray, timestamps: np.ndarray, min_speed: float) -
     speed = np.asarray(speed, dtype=np.float64)
     t = np.asarray(timestamps, dtype=np.float64)
     if speed.shape != t.shape or speed.ndim != 1:
-        raise ValueError(f"speed and timestamps must both be (N,), got {speed.shape} and {t.shape}")
+        raise InvalidValueError(f"speed and timestamps must both be (N,), got {speed.shape} and {t.shape}")
     if len(t) < 2:
         return np.arange(len(t))
     dt = np.diff(t)

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from orbsfm.errors import InvalidValueError
+
 ALIGNMENTS = ("none", "scale", "6dof", "7dof")
 
 
@@ -16,7 +18,7 @@ def chain(relative: np.ndarray) -> np.ndarray:
     """(N-1, 4, 4) relative poses -> (N, 4, 4) camera-to-world, first = identity."""
     relative = np.asarray(relative, dtype=np.float64)
     if relative.ndim != 3 or relative.shape[1:] != (4, 4):
-        raise ValueError(f"relative poses must be (N-1, 4, 4), got {relative.shape}")
+        raise InvalidValueError(f"relative poses must be (N-1, 4, 4), got {relative.shape}")
     out = np.tile(np.eye(4), (len(relative) + 1, 1, 1))
     for i, T in enumerate(relative):
         out[i + 1] = out[i] @ np.linalg.inv(T)
@@ -40,7 +42,7 @@ def umeyama(src: np.ndarray, dst: np.ndarray, with_scale: bool = True) -> tuple[
     """
     src, dst = np.asarray(src, np.float64), np.asarray(dst, np.float64)
     if src.shape != dst.shape or src.ndim != 2 or src.shape[1] != 3:
-        raise ValueError(f"src and dst must both be (N, 3), got {src.shape} and {dst.shape}")
+        raise InvalidValueError(f"src and dst must both be (N, 3), got {src.shape} and {dst.shape}")
     mu_s, mu_d = src.mean(0), dst.mean(0)
     xs, xd = src - mu_s, dst - mu_d
     cov = xd.T @ xs / len(src)
@@ -61,7 +63,7 @@ def fit_alignment(pred: np.ndarray, gt: np.ndarray, mode: str = "7dof") -> tuple
     without scale; 7dof: Umeyama similarity (the paper's protocol).
     """
     if mode not in ALIGNMENTS:
-        raise ValueError(f"alignment must be one of {ALIGNMENTS}, got {mode!r}")
+        raise InvalidValueError(f"alignment must be one of {ALIGNMENTS}, got {mode!r}")
     if mode == "none":
         return 1.0, np.eye(3), np.zeros(3)
     if mode == "scale":
@@ -76,7 +78,7 @@ def align(pred: np.ndarray, gt: np.ndarray, mode: str = "7dof") -> np.ndarray:
     """
     pred, gt = relative_to_first(pred), relative_to_first(gt)
     if len(pred) != len(gt):
-        raise ValueError(f"{len(pred)} predicted poses for {len(gt)} ground-truth poses")
+        raise InvalidValueError(f"{len(pred)} predicted poses for {len(gt)} ground-truth poses")
     s, R, t = fit_alignment(pred[:, :3, 3], gt[:, :3, 3], mode)
     out = pred.copy()
     out[:, :3, :3] = R @ pred[:, :3, :3]
@@ -106,7 +108,7 @@ def relative_yaw_deg(poses: np.ndarray) -> np.ndarray:
     """
     poses = np.asarray(poses, dtype=np.float64)
     if poses.ndim != 3 or poses.shape[1:] != (4, 4):
-        raise ValueError(f"poses must be (N, 4, 4), got {poses.shape}")
+        raise InvalidValueError(f"poses must be (N, 4, 4), got {poses.shape}")
     # the rotation block of inv(T_t) @ T_{t+1} is inv(R_t) @ R_{t+1}; translations do not enter
     R = np.linalg.inv(poses[:-1, :3, :3]) @ poses[1:, :3, :3]
     return np.degrees(np.arctan2(R[:, 0, 2], R[:, 2, 2]))
@@ -120,5 +122,5 @@ def total_turn(poses: np.ndarray) -> float:
     lies in (-180, 180], so a step of the trajectory must turn less than half a turn.
     """
     if len(poses) < 2:
-        raise ValueError(f"a turn needs at least 2 poses, got {len(poses)}")
+        raise InvalidValueError(f"a turn needs at least 2 poses, got {len(poses)}")
     return float(relative_yaw_deg(poses).sum())

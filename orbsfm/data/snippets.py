@@ -26,7 +26,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from orbsfm.errors import InputError
+from orbsfm.errors import InputError, InvalidValueError
 from orbsfm.io.store import open_prepared
 from orbsfm.orb.store import open_orb
 
@@ -60,9 +60,9 @@ class SnippetDataset(_Base):
     def __init__(self, prepared: Sequence[str | Path], orb: Sequence[str | Path] | None = None, *,
                  length: int = 3, dense: bool = False, densify_options: dict[str, Any] | None = None) -> None:
         if orb is not None and len(orb) != len(prepared):
-            raise ValueError(f"{len(prepared)} prepared stores but {len(orb)} ORB stores")
+            raise InvalidValueError(f"{len(prepared)} prepared stores but {len(orb)} ORB stores")
         if length < 2:
-            raise ValueError(f"a snippet needs at least 2 frames, got {length}")
+            raise InvalidValueError(f"a snippet needs at least 2 frames, got {length}")
         self.prepared = [Path(p) for p in prepared]
         self.orb = None if orb is None else [Path(p) for p in orb]
         self.length = length

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from orbsfm.core.trajectory import ALIGNMENTS, fit_alignment, total_turn
+from orbsfm.errors import InvalidValueError
 
 LENGTHS_M = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
 STEP_FRAMES = 10
@@ -140,9 +141,9 @@ def segment_errors(gt: np.ndarray, pred: np.ndarray, present: np.ndarray | None 
     inv(P_l) P_f inv(G_f) G_l; devkit precision inverts the deltas as the C++ does.
     """
     if precision not in PRECISIONS:
-        raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
+        raise InvalidValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
     if gt.shape != pred.shape or gt.ndim != 3 or gt.shape[1:] != (4, 4):
-        raise ValueError(f"gt and pred must both be (N, 4, 4), got {gt.shape} and {pred.shape}")
+        raise InvalidValueError(f"gt and pred must both be (N, 4, 4), got {gt.shape} and {pred.shape}")
     n = len(gt)
     dist = trajectory_distances(gt[:, :3, 3], precision)
     first = np.arange(0, n, step)
@@ -249,20 +250,20 @@ def evaluate(gt: np.ndarray, pred: np.ndarray, frames: np.ndarray | None = None,
     """
     lengths = tuple(float(v) for v in lengths)
     if not lengths or min(lengths) <= 0:
-        raise ValueError(f"segment lengths must be positive, got {lengths}")
+        raise InvalidValueError(f"segment lengths must be positive, got {lengths}")
     if align_mode not in ALIGNMENTS:
-        raise ValueError(f"alignment must be one of {ALIGNMENTS}, got {align_mode!r}")
+        raise InvalidValueError(f"alignment must be one of {ALIGNMENTS}, got {align_mode!r}")
     if precision not in PRECISIONS:
-        raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
+        raise InvalidValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
     gt = np.asarray(gt, np.float64)
     pred = np.asarray(pred, np.float64)
     frames = np.arange(len(pred)) if frames is None else np.asarray(frames, np.int64)
     if len(frames) != len(pred):
-        raise ValueError(f"{len(frames)} frame indices for {len(pred)} poses")
+        raise InvalidValueError(f"{len(frames)} frame indices for {len(pred)} poses")
     if len(pred) < 2:
-        raise ValueError("at least 2 predicted poses are needed")
+        raise InvalidValueError("at least 2 predicted poses are needed")
     if frames[-1] >= len(gt) or frames[0] < 0:
-        raise ValueError(f"predicted frames {frames[0]}..{frames[-1]} outside ground truth 0..{len(gt) - 1}")
+        raise InvalidValueError(f"predicted frames {frames[0]}..{frames[-1]} outside ground truth 0..{len(gt) - 1}")
     g = gt[frames]
     if precision == "devkit" and align_mode == "none":
         base, aligned, scale = np.eye(4), pred, 1.0  # the devkit re-expresses nothing

@@ -15,6 +15,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from orbsfm.errors import InvalidValueError
+
 
 def attention_map(weights: torch.Tensor, grid: tuple[int, int], size: tuple[int, int]) -> torch.Tensor:
     """Attention weights -> a map over the frame.
@@ -28,10 +30,10 @@ def attention_map(weights: torch.Tensor, grid: tuple[int, int], size: tuple[int,
         (B, H, W), each map rescaled to [0, 1].
     """
     if weights.ndim != 4:
-        raise ValueError(f"weights must be (B, heads, Q, K), got shape {tuple(weights.shape)}")
+        raise InvalidValueError(f"weights must be (B, heads, Q, K), got shape {tuple(weights.shape)}")
     h, w = grid
     if weights.shape[-1] != h * w:
-        raise ValueError(f"{weights.shape[-1]} keys do not make a {h}x{w} grid")
+        raise InvalidValueError(f"{weights.shape[-1]} keys do not make a {h}x{w} grid")
     m = weights.mean(dim=(1, 2)).reshape(-1, 1, h, w)
     m = F.interpolate(m, size=size, mode="bilinear", align_corners=False)[:, 0]
     lo = m.flatten(1).min(1).values[:, None, None]
@@ -48,7 +50,7 @@ def pair_attention(pose_net: torch.nn.Module, store: str | Path, orb: str | Path
 
     ds = SnippetDataset([store], [orb], length=gap + 1)
     if not 0 <= first < len(ds):
-        raise ValueError(f"{store}: frame {first} with a gap of {gap} is beyond the {len(ds) + gap} frames")
+        raise InvalidValueError(f"{store}: frame {first} with a gap of {gap} is beyond the {len(ds) + gap} frames")
     rgb, net_rgb, dense, _ = batch_inputs([ds[first]], "cpu", densify_options, with_orb=True)
     ends = [0, gap]
     pose_net.eval()

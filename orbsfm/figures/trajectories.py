@@ -2,22 +2,20 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
 from orbsfm.core.trajectory import align, relative_to_first
+from orbsfm.errors import InvalidValueError
+from orbsfm.io.atomic import atomic_path
 
 
 def save_figure(fig, out: str | Path) -> None:
     """Write a matplotlib figure as PNG to a temporary name, then rename it."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp")
-    fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight")
-    os.replace(tmp, out)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight")
 
 
 def plot_trajectories(gt: np.ndarray, predictions: Mapping[str, np.ndarray], out: str | Path, *,
@@ -45,7 +43,7 @@ def plot_trajectories(gt: np.ndarray, predictions: Mapping[str, np.ndarray], out
     styles = {"constant velocity": dict(color="0.55", ls=":", lw=1.5)}
     for label, pred in predictions.items():
         if len(pred) != len(gt):
-            raise ValueError(f"{label}: {len(pred)} poses for {len(gt)} ground-truth poses")
+            raise InvalidValueError(f"{label}: {len(pred)} poses for {len(gt)} ground-truth poses")
         p = align(pred, gt, align_mode)[:, :3, 3]
         ates[label] = float(np.sqrt(((p - g) ** 2).sum(1).mean()))
         ax.plot(p[:, 0], p[:, 2], label=f"{label} (ATE {ates[label]:.2f} m)", **styles.get(label, dict(lw=1.4)))

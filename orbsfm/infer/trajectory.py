@@ -11,6 +11,7 @@ import torch
 
 from orbsfm.core.trajectory import chain
 from orbsfm.data.snippets import SnippetDataset, normalize_rgb
+from orbsfm.errors import InvalidValueError
 from orbsfm.models.geometry import pose_vec2mat, to_homogeneous
 from orbsfm.orb.dense import densify
 
@@ -74,7 +75,7 @@ def predict_trajectory(pose_net: torch.nn.Module, pairs: SnippetDataset, device:
     from tqdm import tqdm
 
     if pairs.length != 2:
-        raise ValueError(f"pairs must be a SnippetDataset of length 2, got length {pairs.length}")
+        raise InvalidValueError(f"pairs must be a SnippetDataset of length 2, got length {pairs.length}")
     pose_net.eval()
     uses_orb = getattr(pose_net, "uses_orb", True)
     vecs = []

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orbsfm.errors import InputError
+from orbsfm.errors import InputError, InvalidValueError
 from orbsfm.io.sequence import SequenceSource, require_frames, require_min_frames
 
 OXTS_FIELDS = 30
@@ -24,7 +24,7 @@ def parse_drive(name: str) -> tuple[str, str]:
     """``2011_09_26_drive_0001`` (or ``..._sync``) -> (``2011_09_26``, ``0001``)."""
     m = DRIVE_RE.match(name)
     if not m:
-        raise ValueError(f"not a KITTI-raw drive name: {name!r}")
+        raise InvalidValueError(f"not a KITTI-raw drive name: {name!r}")
     return m.group(1), m.group(2)
 
 

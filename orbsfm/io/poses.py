@@ -6,13 +6,13 @@ Every problem is reported as ``InputError`` naming the file and the 1-based line
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from orbsfm.errors import InputError
+from orbsfm.errors import InputError, InvalidValueError
+from orbsfm.io.atomic import write_text
 
 #: max |R^T R - I| accepted as a rotation; files printed with 6 decimals stay well inside.
 RIGID_TOLERANCE = 1e-3
@@ -100,12 +100,9 @@ def write_pose_file(path: str | Path, poses: np.ndarray, frames: np.ndarray | No
     path = Path(path)
     poses = np.asarray(poses, dtype=np.float64)
     if poses.ndim != 3 or poses.shape[1:] not in ((4, 4), (3, 4)):
-        raise ValueError(f"poses must be (N, 4, 4) or (N, 3, 4), got {poses.shape}")
+        raise InvalidValueError(f"poses must be (N, 4, 4) or (N, 3, 4), got {poses.shape}")
     flat = poses[:, :3, :].reshape(len(poses), 12)
     lines = (" ".join(f"{v:.9e}" for v in row) for row in flat)
     if frames is not None:
         lines = (f"{int(f)} {line}" for f, line in zip(frames, lines, strict=True))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text("".join(line + "\n" for line in lines))
-    os.replace(tmp, path)
+    write_text(path, "".join(line + "\n" for line in lines))

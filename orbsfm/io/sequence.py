@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orbsfm.errors import InputError
+from orbsfm.errors import InputError, InvalidValueError
 
 MIN_FRAMES = 3  # a training snippet is 3 frames
 
@@ -48,7 +48,7 @@ class SequenceSource:
         for label, arr in (("frame_ids", self.frame_ids), ("timestamps", self.timestamps),
                            ("poses", self.poses), ("speed", self.speed), ("depth_frames", self.depth_frames)):
             if arr is not None and len(arr) != n:
-                raise ValueError(f"{self.name}: {label} has {len(arr)} entries for {n} frames")
+                raise InvalidValueError(f"{self.name}: {label} has {len(arr)} entries for {n} frames")
 
 
 def require_min_frames(folder: Path, n: int, what: str = "frames") -> None:

@@ -11,16 +11,13 @@ Layout of ``prepared/{dataset}/{sequence}.zarr``:
 
 from __future__ import annotations
 
-import contextlib
-import os
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 
-from orbsfm.errors import InputError
+from orbsfm.errors import IncompleteWriteError, InputError, InvalidValueError
 
 FORMAT_VERSION = 1
 # Frame chunk codecs. Uncompressed is the default: it writes 3-4x faster than
@@ -37,41 +34,16 @@ def _compressors(name: str):
         return BloscCodec(cname="lz4", clevel=5, shuffle="noshuffle")
     if name == "zstd":
         return ZstdCodec(level=3)
-    raise ValueError(f"compression must be one of {COMPRESSION}, got {name!r}")
-
-
-def _tmp_path(out: Path) -> Path:
-    return out.with_name(f".{out.name}.tmp-{os.getpid()}")
-
-
-@contextlib.contextmanager
-def atomic_directory(out: str | Path) -> Iterator[Path]:
-    """Yield a temporary sibling folder; rename it to ``out`` only on success.
-
-    On any exception the temporary folder is removed, so a crashed or killed
-    job never leaves something at ``out`` that looks complete.
-    """
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _tmp_path(out)
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    try:
-        yield tmp
-        if out.exists():
-            shutil.rmtree(out)
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    raise InvalidValueError(f"compression must be one of {COMPRESSION}, got {name!r}")
 
 
 class PreparedWriter:
-    """Fill one prepared store block by block (inside :func:`atomic_directory`)."""
+    """Fill one prepared store block by block (inside :func:`orbsfm.io.atomic.atomic_directory`)."""
 
     def __init__(self, path: Path, n: int, size: tuple[int, int], block: int = 16, compression: str = "none") -> None:
         import zarr
 
+        self.path = Path(path)
         self.group = zarr.open_group(str(path), mode="w")
         w, h = size
         # write_empty_chunks: zarr otherwise scans every chunk for "all fill value"
@@ -101,7 +73,7 @@ class PreparedWriter:
                poses: np.ndarray | None, attrs: dict[str, Any]) -> None:
         self._flush()
         if self._next != self.n:
-            raise RuntimeError(f"wrote {self._next} of {self.n} frames")
+            raise IncompleteWriteError(f"{self.path}: wrote {self._next} of {self.n} frames")
         g = self.group
         g.create_array("K", data=np.asarray(K, dtype=np.float64))
         g.create_array("frame_ids", data=np.asarray(frame_ids, dtype=np.int64))

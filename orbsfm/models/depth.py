@@ -15,6 +15,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from orbsfm.errors import InvalidValueError
 from orbsfm.models.encoders import resnet_encoder
 
 DECODER_CHANNELS = (16, 32, 64, 128, 256)
@@ -59,7 +60,7 @@ class DepthDecoder(nn.Module):
     def __init__(self, num_ch_enc: list[int], width: float = 1.0) -> None:
         super().__init__()
         if len(num_ch_enc) != 5:
-            raise ValueError(f"num_ch_enc must list 5 channel counts, got {num_ch_enc!r}")
+            raise InvalidValueError(f"num_ch_enc must list 5 channel counts, got {num_ch_enc!r}")
         self.num_ch_enc = list(num_ch_enc)
         self.num_ch_dec = [max(1, int(c * width)) for c in DECODER_CHANNELS]
         upconv0, upconv1 = [], []
@@ -84,7 +85,7 @@ class DepthDecoder(nn.Module):
             scale first; 4 maps, or 1 when ``all_scales`` is False.
         """
         if len(features) != 5:
-            raise ValueError(f"DepthDecoder expects 5 encoder maps, got {len(features)}")
+            raise InvalidValueError(f"DepthDecoder expects 5 encoder maps, got {len(features)}")
         outputs: dict[int, torch.Tensor] = {}
         x = features[-1]
         for i in range(4, -1, -1):
@@ -112,7 +113,7 @@ class DepthNet(nn.Module):
     def __init__(self, depth: int = 50, pretrained_path: str | Path | None = None, width: float = 1.0) -> None:
         super().__init__()
         if depth not in (18, 50):
-            raise ValueError(f"DepthNet depth must be 18 or 50, got {depth!r}")
+            raise InvalidValueError(f"DepthNet depth must be 18 or 50, got {depth!r}")
         self.encoder = resnet_encoder(depth, 3, pretrained_path, width=width)
         self.decoder = DepthDecoder(self.encoder.num_ch_enc, width=width)
 
@@ -128,7 +129,7 @@ class DepthNet(nn.Module):
             of 4, scale s (B, 1, H/2^s, W/2^s), full scale first. Depth = 1 / disp.
         """
         if x.dim() != 4 or x.shape[1] != 3 or x.shape[2] % 32 or x.shape[3] % 32 or x.shape[2] == 0 or x.shape[3] == 0:
-            raise ValueError(
+            raise InvalidValueError(
                 f"DepthNet expects x: (B, 3, H, W) with H and W positive multiples of 32, got {tuple(x.shape)}"
             )
         disps = self.decoder(self.encoder(x), all_scales=all_scales)

@@ -20,6 +20,8 @@ import torch.nn.functional as F
 import torchvision
 from torch import nn
 
+from orbsfm.errors import InvalidValueError
+
 # torchvision constructor and channels of [relu(bn1(conv1)), layer1, ..., layer4]
 _RESNETS = {
     18: ("resnet18", [64, 64, 128, 256, 512]),
@@ -62,9 +64,9 @@ class SparseInputConv2d(nn.Conv2d):
                  max_density: float = 0.1) -> None:
         super().__init__(in_channels, out_channels, kernel_size, stride=stride, padding=padding, bias=bias)
         if not 0 <= dense_channels < in_channels:
-            raise ValueError(f"dense_channels must be in [0, {in_channels}), got {dense_channels}")
+            raise InvalidValueError(f"dense_channels must be in [0, {in_channels}), got {dense_channels}")
         if flag_channels is not None and not all(dense_channels <= c < in_channels for c in flag_channels):
-            raise ValueError(f"flag_channels must lie in [{dense_channels}, {in_channels}), got {flag_channels}")
+            raise InvalidValueError(f"flag_channels must lie in [{dense_channels}, {in_channels}), got {flag_channels}")
         self.dense_channels, self.max_density = dense_channels, max_density
         self.flag_channels = None if flag_channels is None else tuple(flag_channels)
 
@@ -174,11 +176,11 @@ class ResNetEncoder(nn.Module):
                  flag_channels: tuple[int, ...] | None = None) -> None:
         super().__init__()
         if depth not in _RESNETS:
-            raise ValueError(f"ResNet depth must be one of {sorted(_RESNETS)}, got {depth!r}")
+            raise InvalidValueError(f"ResNet depth must be one of {sorted(_RESNETS)}, got {depth!r}")
         if not isinstance(in_channels, int) or in_channels < 1:
-            raise ValueError(f"in_channels must be a positive int, got {in_channels!r}")
+            raise InvalidValueError(f"in_channels must be a positive int, got {in_channels!r}")
         if width != 1.0 and (depth not in (18, 34) or not 0 < width <= 1 or round(64 * width) != 64 * width):
-            raise ValueError(f"width must be in (0, 1] with 64 * width whole, and only for ResNet-18/34; "
+            raise InvalidValueError(f"width must be in (0, 1] with 64 * width whole, and only for ResNet-18/34; "
                              f"got width {width!r} for ResNet-{depth}")
         name, num_ch_enc = _RESNETS[depth]
         base = int(64 * width)
@@ -218,7 +220,7 @@ class ResNetEncoder(nn.Module):
             layer4 (B, c4, H/32, W/32), channels ``num_ch_enc`` (sizes rounded up).
         """
         if x.dim() != 4 or x.shape[1] != self.in_channels:
-            raise ValueError(
+            raise InvalidValueError(
                 f"ResNet-{self.depth} encoder expects x: (B, {self.in_channels}, H, W), got {tuple(x.shape)}"
             )
         f0 = self.relu(self.bn1(self.conv1(x)))
@@ -244,7 +246,7 @@ def tile_first_conv(weight: torch.Tensor, in_channels: int) -> torch.Tensor:
         (C_out, in_channels, k, k).
     """
     if weight.dim() != 4 or weight.shape[1] != 3:
-        raise ValueError(f"first-conv weight must be (C_out, 3, k, k), got {tuple(weight.shape)}")
+        raise InvalidValueError(f"first-conv weight must be (C_out, 3, k, k), got {tuple(weight.shape)}")
     reps = math.ceil(in_channels / 3)
     tiled = torch.cat([weight] * reps, dim=1)[:, :in_channels]
     return tiled / (in_channels / 3)
@@ -261,11 +263,11 @@ def load_imagenet(encoder: ResNetEncoder, path: str | Path) -> None:
     path = Path(path)
     loaded = torch.load(path, map_location="cpu", weights_only=True)
     if not isinstance(loaded, dict):
-        raise ValueError(f"{path}: expected a torchvision state dict, got {type(loaded).__name__}")
+        raise InvalidValueError(f"{path}: expected a torchvision state dict, got {type(loaded).__name__}")
     state = encoder.state_dict()
     missing = [k for k in state if k not in loaded and not k.endswith("num_batches_tracked")]
     if missing:
-        raise ValueError(
+        raise InvalidValueError(
             f"{path}: not a ResNet-{encoder.depth} state dict, missing {len(missing)} keys, e.g. {missing[:3]}"
         )
     for key in state:
@@ -275,7 +277,7 @@ def load_imagenet(encoder: ResNetEncoder, path: str | Path) -> None:
         if key == "conv1.weight" and encoder.in_channels != 3:
             value = tile_first_conv(value, encoder.in_channels)
         if value.shape != state[key].shape:
-            raise ValueError(
+            raise InvalidValueError(
                 f"{path}: {key} has shape {tuple(value.shape)}, ResNet-{encoder.depth} needs {tuple(state[key].shape)}"
             )
         state[key] = value
@@ -303,7 +305,7 @@ def resnet_encoder(depth: int, in_channels: int, pretrained_path: str | Path | N
         the encoder; ``forward(x: (B, in_channels, H, W))`` returns 5 maps.
     """
     if pretrained_path is not None and width != 1.0:
-        raise ValueError(f"ImageNet weights fit width 1.0 only, got width {width} with {pretrained_path}")
+        raise InvalidValueError(f"ImageNet weights fit width 1.0 only, got width {width} with {pretrained_path}")
     encoder = ResNetEncoder(depth, in_channels, width, sparse_from, flag_channels)
     if pretrained_path is not None:
         load_imagenet(encoder, pretrained_path)

@@ -24,6 +24,8 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
+from orbsfm.errors import InvalidValueError
+
 Z_EPS = 1e-3  # smallest z treated as in front of the camera (SC-SfMLearner clamps z at 1e-3)
 PADDING_MODES = ("border", "zeros")
 
@@ -42,7 +44,7 @@ def _check(name: str, x: torch.Tensor, expected: str, dims: int, fixed: dict[int
 
 def _check_padding(padding_mode: str) -> None:
     if padding_mode not in PADDING_MODES:
-        raise ValueError(f"padding_mode must be one of {PADDING_MODES}, got {padding_mode!r}")
+        raise InvalidValueError(f"padding_mode must be one of {PADDING_MODES}, got {padding_mode!r}")
 
 
 def euler2mat(angles: torch.Tensor) -> torch.Tensor:

@@ -12,6 +12,7 @@ from collections.abc import Mapping, Sequence
 import torch
 from torch import nn
 
+from orbsfm.errors import InvalidValueError
 from orbsfm.models.geometry import _check, inverse_warp_depth
 
 PHOTO_WEIGHT = 1.0
@@ -40,7 +41,7 @@ class SSIM(nn.Module):
     def forward(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         _check("x", x, "(B, C, H, W)", 4)
         if y.shape != x.shape:
-            raise ValueError(f"y must have the shape of x {tuple(x.shape)} (B, C, H, W), got {tuple(y.shape)}")
+            raise InvalidValueError(f"y must have the shape of x {tuple(x.shape)} (B, C, H, W), got {tuple(y.shape)}")
         x, y = self.refl(x), self.refl(y)
         mu_x, mu_y = self.pool(x), self.pool(y)
         sigma_x = self.pool(x * x) - mu_x**2
@@ -58,7 +59,7 @@ def _check_pair(a: str, x: torch.Tensor, b: str, y: torch.Tensor, expected: str)
     _check(a, x, expected, 4)
     if not isinstance(y, torch.Tensor) or y.shape != x.shape:
         got = tuple(y.shape) if isinstance(y, torch.Tensor) else type(y).__name__
-        raise ValueError(f"{b} must have the shape of {a} {tuple(x.shape)} {expected}, got {got}")
+        raise InvalidValueError(f"{b} must have the shape of {a} {tuple(x.shape)} {expected}, got {got}")
 
 
 def l1_error(target: torch.Tensor, projected: torch.Tensor) -> torch.Tensor:
@@ -95,7 +96,7 @@ def geometry_consistency(projected_depth: torch.Tensor, sampled_ref_depth: torch
     """
     _check_pair("projected_depth", projected_depth, "sampled_ref_depth", sampled_ref_depth, "(B, 1, H, W)")
     if projected_depth.shape[1] != 1:
-        raise ValueError(f"projected_depth must have shape (B, 1, H, W), got {tuple(projected_depth.shape)}")
+        raise InvalidValueError(f"projected_depth must have shape (B, 1, H, W), got {tuple(projected_depth.shape)}")
     diff = (projected_depth - sampled_ref_depth).abs() / (projected_depth + sampled_ref_depth).clamp(min=1e-7)
     return diff.clamp(0, 1)
 
@@ -205,25 +206,25 @@ def pair_loss(
 def _poses(poses, poses_inv) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
     if isinstance(poses, Mapping):
         if poses_inv is not None:
-            raise ValueError("give the inverse poses inside the poses dict or as poses_inv, not both")
+            raise InvalidValueError("give the inverse poses inside the poses dict or as poses_inv, not both")
         try:
             fwd = [poses["tgt_to_ref0"], poses["tgt_to_ref2"]]
             inv = [poses["ref0_to_tgt"], poses["ref2_to_tgt"]]
         except KeyError as e:
-            raise ValueError(
+            raise InvalidValueError(
                 "poses dict needs keys 'tgt_to_ref0', 'tgt_to_ref2', 'ref0_to_tgt', 'ref2_to_tgt' (each (B, 6))"
             ) from e
         return fwd, inv
     if poses_inv is None:
-        raise ValueError("poses_inv (ref -> target vectors) is required unless poses is a dict")
+        raise InvalidValueError("poses_inv (ref -> target vectors) is required unless poses is a dict")
 
     def as_list(p, name: str) -> list[torch.Tensor]:
         if isinstance(p, torch.Tensor):
             if p.dim() != 3 or p.shape[1] != 2 or p.shape[2] != 6:
-                raise ValueError(f"{name} must have shape (B, 2, 6) or be a list of two (B, 6), got {tuple(p.shape)}")
+                raise InvalidValueError(f"{name} must have shape (B, 2, 6) or be a list of two (B, 6), got {tuple(p.shape)}")
             return [p[:, 0], p[:, 1]]
         if not isinstance(p, Sequence) or len(p) != 2:
-            raise ValueError(f"{name} must have shape (B, 2, 6) or be a list of two (B, 6)")
+            raise InvalidValueError(f"{name} must have shape (B, 2, 6) or be a list of two (B, 6)")
         return list(p)
 
     return as_list(poses, "poses"), as_list(poses_inv, "poses_inv")
@@ -268,7 +269,7 @@ def snippet_loss(
     b, _, _, h, w = imgs.shape
     _check("depths", depths, f"(B, 3, 1, {h}, {w}) with B = {b}", 5, {0: b, 1: 3, 2: 1, 3: h, 4: w})
     if len(weights) != 3:
-        raise ValueError(f"weights must be (photo, smooth, geometry), got {weights!r}")
+        raise InvalidValueError(f"weights must be (photo, smooth, geometry), got {weights!r}")
     fwd, inv = _poses(poses, poses_inv)
     opts = dict(use_ssim=use_ssim, auto_mask=auto_mask, self_mask=self_mask, padding_mode=padding_mode)
     tgt_img, tgt_depth = imgs[:, 1], depths[:, 1]

@@ -29,6 +29,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from orbsfm.errors import InvalidValueError
 from orbsfm.models.encoders import resnet_encoder
 
 RGB_CHANNELS = 3
@@ -59,7 +60,7 @@ class PoseDecoder(nn.Module):
         super().__init__()
         self.antisymmetric, self.mirror = antisymmetric, mirror
         if num_inputs < 1:
-            raise ValueError(f"num_inputs must be >= 1, got {num_inputs}")
+            raise InvalidValueError(f"num_inputs must be >= 1, got {num_inputs}")
         self.num_inputs = num_inputs
         self.in_channels = in_channels
         self.register_buffer("scale", torch.tensor([scale[0]] * 3 + [scale[1]] * 3), persistent=False)
@@ -79,11 +80,11 @@ class PoseDecoder(nn.Module):
             (B, 6) = ``scale`` * spatial mean of the last conv: [tx, ty, tz, rx, ry, rz].
         """
         if len(features) != self.num_inputs:
-            raise ValueError(f"PoseDecoder expects {self.num_inputs} feature maps, got {len(features)}")
+            raise InvalidValueError(f"PoseDecoder expects {self.num_inputs} feature maps, got {len(features)}")
         first = features[0]
         for f in features:
             if f.dim() != 4 or f.shape[1] != self.in_channels or f.shape != first.shape:
-                raise ValueError(
+                raise InvalidValueError(
                     f"PoseDecoder expects {self.num_inputs} maps of shape (B, {self.in_channels}, h, w), "
                     f"all equal, got {[tuple(g.shape) for g in features]}"
                 )
@@ -96,12 +97,12 @@ class PoseDecoder(nn.Module):
 
 def _check_pair(name: str, x: torch.Tensor, channels: int, what: str) -> None:
     if x.dim() != 4 or x.shape[1] != channels:
-        raise ValueError(f"{name} expects {what}: (B, {channels}, H, W), got {tuple(x.shape)}")
+        raise InvalidValueError(f"{name} expects {what}: (B, {channels}, H, W), got {tuple(x.shape)}")
 
 
 def _check_same_size(name: str, rgb_pair: torch.Tensor, orb_pair: torch.Tensor) -> None:
     if rgb_pair.shape[0] != orb_pair.shape[0] or rgb_pair.shape[2:] != orb_pair.shape[2:]:
-        raise ValueError(
+        raise InvalidValueError(
             f"{name} expects rgb_pair (B, 6, H, W) and orb_pair (B, 66, H, W) with the same B, H, W, "
             f"got {tuple(rgb_pair.shape)} and {tuple(orb_pair.shape)}"
         )
@@ -195,7 +196,7 @@ class _PoseNet(nn.Module):
             two (B, 6), equal to ``self(rgb_pair, orb_pair)`` and to ``self`` on the swapped pair.
         """
         if not self.antisymmetric:
-            raise ValueError("forward_and_reverse needs an antisymmetric PoseNet")
+            raise InvalidValueError("forward_and_reverse needs an antisymmetric PoseNet")
         lam = self.swap_weight
         g_ts, g_st = self._symmetric(rgb_pair, orb_pair, swap=True).chunk(2)
         return (g_ts - lam * g_st) / (1 + lam), (g_st - lam * g_ts) / (1 + lam)
@@ -324,7 +325,7 @@ class CrossAttention(nn.Module):
     def __init__(self, channels: int = 512, dim: int = 128, heads: int = 8) -> None:
         super().__init__()
         if dim % heads:
-            raise ValueError(f"dim ({dim}) must be a multiple of heads ({heads})")
+            raise InvalidValueError(f"dim ({dim}) must be a multiple of heads ({heads})")
         self.channels = channels
         self.dim = dim
         self.heads = heads
@@ -348,7 +349,7 @@ class CrossAttention(nn.Module):
             (query) summing to 1 over the keys.
         """
         if orb.dim() != 4 or orb.shape[1] != self.channels or orb.shape != rgb.shape:
-            raise ValueError(
+            raise InvalidValueError(
                 f"CrossAttention expects orb and rgb: (B, {self.channels}, h, w), same shape, "
                 f"got {tuple(orb.shape)} and {tuple(rgb.shape)}"
             )
@@ -452,6 +453,6 @@ def make_posenet(kind: str, pretrained_path: str | Path | None = None, width: fl
         the network; ``net(rgb_pair (B, 6, H, W), orb_pair (B, 66, H, W)) -> (B, 6)``.
     """
     if kind not in POSENETS:
-        raise ValueError(f"pose network kind must be one of {sorted(POSENETS)}, got {kind!r}")
+        raise InvalidValueError(f"pose network kind must be one of {sorted(POSENETS)}, got {kind!r}")
     return POSENETS[kind](pretrained_path=pretrained_path, width=width, scale=tuple(scale),
                           antisymmetric=antisymmetric, mirror=mirror)

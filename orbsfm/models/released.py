@@ -25,7 +25,7 @@ from typing import Mapping
 
 import torch
 
-from orbsfm.errors import InputError
+from orbsfm.errors import InputError, InvalidKeyError
 
 # released PoseResNet (attention) -> ours
 _POSE_ATTENTION = [
@@ -87,12 +87,12 @@ def convert_pose(state: Mapping[str, torch.Tensor], posenet: str) -> dict[str, t
             continue
         new = _rename(key, rules)
         if new is None:
-            raise KeyError(f"released PoseNet key {key!r} has no counterpart in the {posenet} PoseNet")
+            raise InvalidKeyError(f"released PoseNet key {key!r} has no counterpart in the {posenet} PoseNet")
         out[new] = value
     if posenet == "concat" and "encoder.conv1.weight" in out:
         w = out["encoder.conv1.weight"]  # (64, 72, 7, 7): [rgb_t, orb_t, rgb_s, orb_s]
         if w.shape[1] != 72:
-            raise KeyError(f"concat PoseNet conv1 has {w.shape[1]} input channels, expected 72")
+            raise InvalidKeyError(f"concat PoseNet conv1 has {w.shape[1]} input channels, expected 72")
         order = [*range(0, 3), *range(36, 39), *range(3, 36), *range(39, 72)]
         out["encoder.conv1.weight"] = w[:, order].clone()
     return out
@@ -113,7 +113,7 @@ def convert_depth(state: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
             continue
         m = re.match(r"^decoder\.decoder\.(\d+)\.(.*)$", key)
         if m is None:
-            raise KeyError(f"released DispNet key {key!r} has no counterpart in DepthNet")
+            raise InvalidKeyError(f"released DispNet key {key!r} has no counterpart in DepthNet")
         idx, rest = int(m.group(1)), m.group(2)
         if idx < 10:
             stage, second = 4 - idx // 2, idx % 2
@@ -121,7 +121,7 @@ def convert_depth(state: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         elif idx < 14:
             out[f"decoder.dispconv.{idx - 10}.{rest}"] = value
         else:
-            raise KeyError(f"released DispNet key {key!r}: decoder index {idx} beyond the 14 convs")
+            raise InvalidKeyError(f"released DispNet key {key!r}: decoder index {idx} beyond the 14 convs")
     return out
 
 

@@ -28,6 +28,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from orbsfm.errors import InvalidValueError
+
 if TYPE_CHECKING:
     import torch
 
@@ -69,14 +71,14 @@ def densify(
     import torch
 
     if xy.ndim != 3 or xy.shape[-1] != 2:
-        raise ValueError(f"xy must be (B, K, 2), got {tuple(xy.shape)}")
+        raise InvalidValueError(f"xy must be (B, K, 2), got {tuple(xy.shape)}")
     b, k, _ = xy.shape
     if descriptors.shape != (b, k, 32):
-        raise ValueError(f"descriptors must be (B, K, 32) = {(b, k, 32)}, got {tuple(descriptors.shape)}")
+        raise InvalidValueError(f"descriptors must be (B, K, 32) = {(b, k, 32)}, got {tuple(descriptors.shape)}")
     if response.shape != (b, k) or count.shape != (b,):
-        raise ValueError(f"response must be (B, K) and count (B,); got {tuple(response.shape)}, {tuple(count.shape)}")
+        raise InvalidValueError(f"response must be (B, K) and count (B,); got {tuple(response.shape)}, {tuple(count.shape)}")
     if rounding not in ROUNDING or collisions not in COLLISIONS:
-        raise ValueError(f"rounding in {ROUNDING}, collisions in {COLLISIONS}; got {rounding!r}, {collisions!r}")
+        raise InvalidValueError(f"rounding in {ROUNDING}, collisions in {COLLISIONS}; got {rounding!r}, {collisions!r}")
     device = xy.device
     dtype = dtype or torch.float32
     out = torch.zeros(b, CHANNELS, height * width, device=device, dtype=dtype)

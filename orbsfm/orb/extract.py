@@ -8,8 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from orbsfm.errors import InputError
-from orbsfm.io.store import atomic_directory, open_prepared
+from orbsfm.errors import InputError, InvalidValueError
+from orbsfm.io.atomic import atomic_directory
+from orbsfm.io.store import open_prepared
 from orbsfm.orb.params import OrbParams, orb_id
 from orbsfm.orb.store import OrbWriter, pack
 
@@ -43,7 +44,7 @@ def to_gray(rgb: np.ndarray, mode: str) -> np.ndarray:
     import cv2
 
     if rgb.ndim != 3 or rgb.shape[2] != 3:
-        raise ValueError(f"rgb must be (H, W, 3), got {rgb.shape}")
+        raise InvalidValueError(f"rgb must be (H, W, 3), got {rgb.shape}")
     return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY if mode == "rgb" else cv2.COLOR_BGR2GRAY)
 
 

@@ -8,7 +8,7 @@ import json
 from dataclasses import asdict, dataclass
 from typing import Any, Mapping
 
-from orbsfm.errors import check_known_fields
+from orbsfm.errors import InvalidValueError, check_known_fields
 
 GRAY_MODES = ("rgb", "bgr")  # bgr: the released code's quirk, an RGB array converted as if BGR
 SCORE_TYPES = ("harris", "fast")
@@ -33,13 +33,13 @@ class OrbParams:
 
     def __post_init__(self) -> None:
         if self.gray not in GRAY_MODES:
-            raise ValueError(f"gray must be one of {GRAY_MODES}, got {self.gray!r}")
+            raise InvalidValueError(f"gray must be one of {GRAY_MODES}, got {self.gray!r}")
         if self.score_type not in SCORE_TYPES:
-            raise ValueError(f"score_type must be one of {SCORE_TYPES}, got {self.score_type!r}")
+            raise InvalidValueError(f"score_type must be one of {SCORE_TYPES}, got {self.score_type!r}")
         if self.wta_k != 2:
-            raise ValueError("wta_k must be 2: the 33-channel tensor holds 32 descriptor bytes of 8 bits")
+            raise InvalidValueError("wta_k must be 2: the 33-channel tensor holds 32 descriptor bytes of 8 bits")
         if self.nfeatures < 1 or self.nlevels < 1 or self.scale_factor <= 1.0:
-            raise ValueError(f"invalid ORB parameters: {self}")
+            raise InvalidValueError(f"invalid ORB parameters: {self}")
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> "OrbParams":

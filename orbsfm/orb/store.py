@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from orbsfm.errors import InputError
+from orbsfm.errors import IncompleteWriteError, InputError, InvalidValueError
 
 RECORD = np.dtype([("x", "<f4"), ("y", "<f4"), ("response", "<f4"), ("angle", "<f4"),
                    ("octave", "i1"), ("descriptor", "u1", (32,))])
@@ -54,7 +54,7 @@ def pack(keypoints: list, descriptors: np.ndarray | None, k: int) -> tuple[np.nd
     """cv2 keypoints + descriptors -> ((K, 49) uint8 records, count)."""
     n = len(keypoints)
     if n > k:
-        raise ValueError(f"{n} keypoints do not fit in {k} slots")
+        raise InvalidValueError(f"{n} keypoints do not fit in {k} slots")
     import cv2
 
     rec = np.zeros(k, dtype=RECORD)
@@ -88,6 +88,7 @@ class OrbWriter:
         import zarr
         from zarr.codecs import BloscCodec
 
+        self.path = Path(path)
         self.group = zarr.open_group(str(path), mode="w")
         # 8 frames a chunk, lz4: measured best of 1/4/8/16/32 x zstd/lz4/none for
         # writing (0.26 ms a frame) and random 3-frame reads (1.4 ms), 32 KB a frame
@@ -115,7 +116,7 @@ class OrbWriter:
     def finish(self, attrs: dict[str, Any]) -> None:
         self._flush()
         if self._next != self.n:
-            raise RuntimeError(f"wrote {self._next} of {self.n} frames")
+            raise IncompleteWriteError(f"{self.path}: wrote {self._next} of {self.n} frames")
         self.group.create_array("count", data=self.count)
         self.group.attrs.update(attrs)
         self.group.attrs["complete"] = True
@@ -147,8 +148,13 @@ def open_orb(path: str | Path) -> OrbSequence:
     path = Path(path)
     if not path.is_dir():
         raise InputError(path, "ORB store does not exist")
-    g = zarr.open_group(str(path), mode="r")
-    attrs = dict(g.attrs)
-    if not attrs.get("complete"):
-        raise InputError(path, "ORB store is incomplete (its writer did not finish)")
-    return OrbSequence(path=path, records=g["records"], count=g["count"][:], attrs=attrs)
+    try:
+        g = zarr.open_group(str(path), mode="r")
+        attrs = dict(g.attrs)
+        if not attrs.get("complete"):
+            raise InputError(path, "ORB store is incomplete (its writer did not finish)")
+        return OrbSequence(path=path, records=g["records"], count=g["count"][:], attrs=attrs)
+    except InputError:
+        raise
+    except Exception as e:  # zarr raises several types for a broken store
+        raise InputError(path, f"not a readable ORB store ({type(e).__name__}: {e})") from None

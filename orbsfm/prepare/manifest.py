@@ -4,12 +4,12 @@ which odometry test sequences were cut from training drives."""
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Any, Iterable
 
 from orbsfm.core.splits import split_by_drive, training_drives
 from orbsfm.errors import InputError
+from orbsfm.io.atomic import write_text
 from orbsfm.io.kitti_raw import parse_drive
 
 
@@ -89,7 +89,4 @@ def write_manifest(out: str | Path, manifest: dict[str, Any], stores: dict[str, 
     manifest = {**manifest, "stores": stores,
                 "frames": {"train": sum(stores[n]["frames"] for n in manifest["train"]),
                            "val": sum(stores[n]["frames"] for n in manifest["val"])}}
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
-    tmp.write_text(json.dumps(manifest, indent=2) + "\n")
-    os.replace(tmp, out)
+    write_text(out, json.dumps(manifest, indent=2) + "\n")

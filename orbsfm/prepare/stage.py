@@ -16,9 +16,10 @@ import numpy as np
 
 from orbsfm.core.geometry import scale_intrinsics
 from orbsfm.errors import InputError
+from orbsfm.io.atomic import atomic_directory
 from orbsfm.io.images import read_rgb
 from orbsfm.io.sequence import MIN_FRAMES, SequenceSource
-from orbsfm.io.store import PreparedWriter, atomic_directory
+from orbsfm.io.store import PreparedWriter
 
 log = logging.getLogger(__name__)
 

@@ -22,7 +22,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from orbsfm.io.store import atomic_directory
+from orbsfm.io.atomic import atomic_directory, write_text
 from orbsfm.synth import rig
 
 FPS = 10.0
@@ -126,11 +126,6 @@ def _timestamp_lines(times: np.ndarray) -> str:
 
 # --------------------------------------------------------------------- KITTI-raw
 
-def _write_text_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-
 
 def write_kitti_raw_calib(date_dir: Path, size: tuple[int, int] = rig.NATIVE_SIZE) -> None:
     """The three per-date calibration files, in KITTI's text format."""
@@ -149,15 +144,15 @@ def write_kitti_raw_calib(date_dir: Path, size: tuple[int, int] = rig.NATIVE_SIZ
             f"R_rect_{c}: {_fmt((rig.R_RECT_00 if cam == 0 else np.eye(3)).ravel())}",
             f"P_rect_{c}: {_fmt(rig.projection(size, cam).ravel())}",
         ]
-    _write_text_atomic(date_dir / "calib_cam_to_cam.txt", "\n".join(lines) + "\n")
+    write_text(date_dir / "calib_cam_to_cam.txt", "\n".join(lines) + "\n")
     Tv = rig.T_CAM0UNRECT_VELO
-    _write_text_atomic(
+    write_text(
         date_dir / "calib_velo_to_cam.txt",
         "calib_time: 01-Jan-2026 00:00:00\n"
         f"R: {_fmt(Tv[:3, :3].ravel())}\nT: {_fmt(Tv[:3, 3])}\n"
         "delta_f: 0.000000e+00 0.000000e+00\ndelta_c: 0.000000e+00 0.000000e+00\n")
     Ti = rig.T_VELO_IMU
-    _write_text_atomic(
+    write_text(
         date_dir / "calib_imu_to_velo.txt",
         f"calib_time: 01-Jan-2026 00:00:00\nR: {_fmt(Ti[:3, :3].ravel())}\nT: {_fmt(Ti[:3, 3])}\n")
 
@@ -279,7 +274,7 @@ def write_kitti_odometry(root: Path, sequence: str, drive: Drive, size: tuple[in
             progress(1)
     pose_dir = root / "poses"
     pose_dir.mkdir(parents=True, exist_ok=True)
-    _write_text_atomic(pose_dir / f"{sequence}.txt",
+    write_text(pose_dir / f"{sequence}.txt",
                        "".join(" ".join(f"{v:.9e}" for v in T[:3].ravel()) + "\n" for T in rel))
 
 

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from orbsfm.errors import InvalidValueError
 from orbsfm.synth.world import World
 
 CONDITIONS = ("clone", "fog", "morning", "overcast", "sunset")
@@ -329,7 +330,7 @@ def face_factors(condition: str = "clone") -> np.ndarray:
     """(7, 3) float32 RGB lighting factor per normal class (row 0, sky, unused)."""
     name = "clone" if condition == "fog" else condition
     if name not in _LIGHT:
-        raise ValueError(f"unknown condition {condition!r}; expected one of {CONDITIONS}")
+        raise InvalidValueError(f"unknown condition {condition!r}; expected one of {CONDITIONS}")
     (az, el), sun, amb, _, _ = _LIGHT[name]
     lvec = _sun(az, el)
     lam = np.maximum(_CLASS_NORMALS @ lvec, 0.0)
@@ -346,7 +347,7 @@ def shade(r: Render, condition: str = "clone") -> np.ndarray:
     ``I = I exp(-beta d) + A (1 - exp(-beta d))`` with the sky = A.
     """
     if condition not in CONDITIONS:
-        raise ValueError(f"unknown condition {condition!r}; expected one of {CONDITIONS}")
+        raise InvalidValueError(f"unknown condition {condition!r}; expected one of {CONDITIONS}")
     fac = face_factors(condition)
     img = r.albedo * fac[r.normal_class]
     sky = r.normal_class == SKY

@@ -30,6 +30,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from orbsfm.errors import InvalidValueError
+
 CAMERA_HEIGHT_M = 1.65
 """Height of the camera optical centre above the ground (KITTI: 1.65 m)."""
 
@@ -846,7 +848,7 @@ def make_route(world: World, seed: int, n_frames: int, fps: float = 10.0, *,
     keeps free of boxes. Deterministic in (world.seed, seed, n_frames, fps, stops).
     """
     if n_frames < 1:
-        raise ValueError("n_frames must be >= 1")
+        raise InvalidValueError("n_frames must be >= 1")
     rng = np.random.default_rng(np.random.SeedSequence([int(world.seed), int(seed), 0xD21E]))
     R, L = world.road_half_width, world.lane_offset
     r_right, r_left = R - L + 3.0, R + L - 1.0
@@ -858,7 +860,7 @@ def make_route(world: World, seed: int, n_frames: int, fps: float = 10.0, *,
     i_lo, i_hi = world.street_i[0] + 1, world.street_i[1] - 1
     j_lo, j_hi = world.street_j[0] + 1, world.street_j[1] - 1
     if i_hi - i_lo < 1 or j_hi - j_lo < 1:
-        raise ValueError("world too small for a route")
+        raise InvalidValueError("world too small for a route")
 
     def inside(i: int, j: int) -> bool:
         return i_lo <= i <= i_hi and j_lo <= j <= j_hi

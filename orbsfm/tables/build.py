@@ -22,7 +22,7 @@ from typing import Any, Mapping, Sequence
 
 import yaml
 
-from orbsfm.errors import InputError
+from orbsfm.errors import InputError, InvalidValueError
 
 METRICS = ("ate_m", "t_err_pct", "r_err_deg_per_100m")
 METRIC_NAMES = {"ate_m": "ATE (m)", "t_err_pct": "Trans. err. (%)", "r_err_deg_per_100m": "Rot. err. (deg/100m)"}
@@ -115,7 +115,7 @@ def build_table(spec: Mapping[str, Any]) -> Table:
     """Read every cell's metric file into the table's rows."""
     name = spec["table"]
     if name not in LAYOUT:
-        raise ValueError(f"unknown table {name!r}; expected one of {sorted(LAYOUT)}")
+        raise InvalidValueError(f"unknown table {name!r}; expected one of {sorted(LAYOUT)}")
     row_keys, col_keys = LAYOUT[name]
     rows = []
     for cell in spec["cells"]:

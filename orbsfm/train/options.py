@@ -6,7 +6,7 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Any, Mapping
 
-from orbsfm.errors import dataclass_from_mapping
+from orbsfm.errors import InvalidValueError, dataclass_from_mapping
 
 POSENETS = ("baseline", "concat", "attention")
 LR_SCHEDULES = ("constant", "cosine")
@@ -65,30 +65,32 @@ class RunOptions:
 
     def __post_init__(self) -> None:
         if self.posenet not in POSENETS:
-            raise ValueError(f"posenet must be one of {POSENETS}, got {self.posenet!r}")
+            raise InvalidValueError(f"posenet must be one of {POSENETS}, got {self.posenet!r}")
         if self.depth_encoder not in (18, 50):
-            raise ValueError(f"depth_encoder must be 18 or 50, got {self.depth_encoder}")
+            raise InvalidValueError(f"depth_encoder must be 18 or 50, got {self.depth_encoder}")
         if self.depth_width != 1.0 and self.depth_encoder != 18:
-            raise ValueError(f"depth_width applies to the ResNet-18 DepthNet only, got depth_encoder {self.depth_encoder}")
+            raise InvalidValueError(f"depth_width applies to the ResNet-18 DepthNet only, got depth_encoder {self.depth_encoder}")
         object.__setattr__(self, "pose_scale", tuple(float(v) for v in self.pose_scale))
         if len(self.pose_scale) != 2 or min(self.pose_scale) <= 0:
-            raise ValueError(f"pose_scale must be [translation, rotation], both > 0, got {self.pose_scale!r}")
+            raise InvalidValueError(f"pose_scale must be [translation, rotation], both > 0, got {self.pose_scale!r}")
         object.__setattr__(self, "antisymmetric_ramp", tuple(int(v) for v in self.antisymmetric_ramp))
         if len(self.antisymmetric_ramp) != 2 or not 0 <= self.antisymmetric_ramp[0] <= self.antisymmetric_ramp[1]:
-            raise ValueError(f"antisymmetric_ramp must be [start, end] iterations, 0 <= start <= end, "
+            raise InvalidValueError(f"antisymmetric_ramp must be [start, end] iterations, 0 <= start <= end, "
                              f"got {self.antisymmetric_ramp!r}")
         if self.lr_schedule not in LR_SCHEDULES:
-            raise ValueError(f"lr_schedule must be one of {LR_SCHEDULES}, got {self.lr_schedule!r}")
+            raise InvalidValueError(f"lr_schedule must be one of {LR_SCHEDULES}, got {self.lr_schedule!r}")
+        if not self.lr > 0:
+            raise InvalidValueError(f"lr must be positive, got {self.lr}")
         if self.warmup < 0:
-            raise ValueError(f"warmup must be >= 0 iterations, got {self.warmup}")
+            raise InvalidValueError(f"warmup must be >= 0 iterations, got {self.warmup}")
         if self.best not in ("val", "last"):
-            raise ValueError(f"best must be 'val' (lowest validation loss) or 'last', got {self.best!r}")
+            raise InvalidValueError(f"best must be 'val' (lowest validation loss) or 'last', got {self.best!r}")
         if not 1 <= self.loss_scales <= 4:
-            raise ValueError(f"loss_scales must be 1..4 (the DepthNet's output scales), got {self.loss_scales}")
+            raise InvalidValueError(f"loss_scales must be 1..4 (the DepthNet's output scales), got {self.loss_scales}")
         if self.snippet_length != 3:
-            raise ValueError("training snippets have 3 frames (target in the middle)")
+            raise InvalidValueError("training snippets have 3 frames (target in the middle)")
         if min(self.iterations, self.batch_size, self.val_every, self.checkpoint_every) < 1:
-            raise ValueError("iterations, batch_size, val_every and checkpoint_every must be positive")
+            raise InvalidValueError("iterations, batch_size, val_every and checkpoint_every must be positive")
 
     def lr_at(self, iteration: int) -> float:
         """Learning rate of step ``iteration`` (0-based): a linear warm-up over

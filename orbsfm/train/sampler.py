@@ -9,11 +9,13 @@ from __future__ import annotations
 
 from typing import Iterator
 
+from orbsfm.errors import InvalidValueError
+
 
 class IterationBatchSampler:
     def __init__(self, n_items: int, batch_size: int, seed: int, start: int, stop: int) -> None:
         if n_items < 1:
-            raise ValueError("no training snippets: are the prepared stores empty?")
+            raise InvalidValueError("no training snippets: are the prepared stores empty?")
         self.n, self.b, self.seed, self.start, self.stop = n_items, batch_size, seed, start, stop
 
     def __len__(self) -> int:

@@ -1,11 +1,15 @@
 # Shared helpers: config validation, sequence lists, paths (included first).
 import json
+import os
 import shlex
 from functools import lru_cache
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(workflow.basedir)))  # the orbsfm package beside this Snakefile
+# Jobs run `orbsfm` from the environment that runs Snakemake, activated or not
+# (`.venv/bin/snakemake ...` from a plain shell): its bin/ goes first on their PATH.
+os.environ["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
 
 from orbsfm.config import validate_config
 from orbsfm.orb.params import OrbParams, orb_id

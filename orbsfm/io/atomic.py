@@ -1,0 +1,93 @@
+"""Atomic writes: every stage output appears whole or not at all.
+
+One helper for files and folders. The content goes to a temporary sibling
+(``.{name}.tmp-{pid}``, so two processes never share one), which is renamed
+onto the target only when the writer returns; on any exception, a kill
+included, the target is untouched and the temporary is removed where Python
+still runs. Files are fsynced before the rename and the folder entry after it,
+so a power cut cannot leave a renamed but empty file either. Folders (zarr
+stores of many chunks) are renamed without a per-file fsync: a crashed store
+is recognised by its missing ``complete`` attribute instead.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+
+
+def temporary_sibling(out: Path) -> Path:
+    """The temporary name beside ``out`` that this process writes first."""
+    return out.with_name(f".{out.name}.tmp-{os.getpid()}")
+
+
+def _fsync(path: Path) -> None:
+    flags = os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) if path.is_dir() else os.O_RDONLY
+    fd = os.open(path, flags)
+    try:
+        os.fsync(fd)
+    except OSError:  # some file systems cannot fsync a folder; the rename is still atomic
+        pass
+    finally:
+        os.close(fd)
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        path.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def atomic_path(out: str | Path) -> Iterator[Path]:
+    """Yield a temporary path to write ``out``'s content to (a file, or a folder to create).
+
+    On success the temporary replaces ``out`` (a folder replaces a folder);
+    on an exception it is removed and ``out`` is left as it was.
+    """
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = temporary_sibling(out)
+    _remove(tmp)
+    try:
+        yield tmp
+        if not tmp.exists():
+            raise FileNotFoundError(f"{out}: the writer produced nothing at {tmp}")
+        if tmp.is_file():
+            _fsync(tmp)
+        if out.is_dir() and not out.is_symlink():
+            shutil.rmtree(out)
+        os.replace(tmp, out)
+        _fsync(out.parent)
+    except BaseException:
+        _remove(tmp)
+        raise
+
+
+def atomic_directory(out: str | Path) -> contextlib.AbstractContextManager[Path]:
+    """:func:`atomic_path` for a folder: yields the temporary folder's path (not yet created)."""
+    return atomic_path(out)
+
+
+def write_text(out: str | Path, text: str) -> None:
+    """Write ``text`` to ``out`` atomically."""
+    with atomic_path(out) as tmp:
+        tmp.write_text(text)
+
+
+def write_bytes(out: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``out`` atomically."""
+    with atomic_path(out) as tmp:
+        tmp.write_bytes(data)
+
+
+def write_texts(files: Mapping[str | Path, str]) -> None:
+    """Write several files, renaming them only once every one is written: no half set."""
+    with contextlib.ExitStack() as stack:
+        tmps = [(stack.enter_context(atomic_path(path)), text) for path, text in files.items()]
+        for tmp, text in tmps:
+            tmp.write_text(text)

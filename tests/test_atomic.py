@@ -1,0 +1,84 @@
+"""orbsfm.io.atomic: a writer killed mid-write leaves nothing that passes as complete."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from orbsfm.io.atomic import atomic_directory, atomic_path, write_text, write_texts
+
+# writes the first half of a file, says so on stdout, then waits to be killed
+_SLOW_WRITER = """
+import sys, time
+from orbsfm.io.atomic import atomic_path
+with atomic_path(sys.argv[1]) as tmp, open(tmp, "w") as f:
+    f.write("x" * 1000)
+    f.flush()
+    print("half", flush=True)
+    time.sleep(60)
+    f.write("y" * 1000)
+"""
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_a_killed_writer_leaves_the_old_file_or_none(tmp_path, sig):
+    for previous in (None, "old complete content\n"):
+        out = tmp_path / f"table-{sig.name}-{previous is not None}.csv"
+        if previous is not None:
+            out.write_text(previous)
+        proc = subprocess.Popen([sys.executable, "-c", _SLOW_WRITER, str(out)], stdout=subprocess.PIPE, text=True)
+        assert proc.stdout.readline().strip() == "half"
+        os.kill(proc.pid, sig)
+        proc.wait(timeout=30)
+        assert proc.returncode != 0
+        if previous is None:
+            assert not out.exists()
+        else:
+            assert out.read_text() == previous
+        # the half-written content sits only under the temporary name, never the target's
+        leftovers = [p.name for p in tmp_path.iterdir() if p.name.startswith(f".{out.name}.tmp-")]
+        assert leftovers in ([], [f".{out.name}.tmp-{proc.pid}"])
+        for name in leftovers:
+            (tmp_path / name).unlink()
+
+
+def test_an_exception_leaves_the_target_as_it_was_and_no_temporary(tmp_path):
+    out = tmp_path / "record.h5"
+    out.write_text("before")
+    with pytest.raises(RuntimeError, match="boom"):
+        with atomic_path(out) as tmp:
+            tmp.write_text("half")
+            raise RuntimeError("boom")
+    assert out.read_text() == "before"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["record.h5"]
+
+
+def test_folders_replace_folders_and_files_land_whole(tmp_path):
+    store = tmp_path / "sub" / "a.zarr"
+    for content in ("one", "two"):
+        with atomic_directory(store) as tmp:
+            tmp.mkdir()
+            (tmp / "chunk").write_text(content)
+        assert (store / "chunk").read_text() == content
+        assert sorted(p.name for p in store.parent.iterdir()) == ["a.zarr"]
+    write_text(tmp_path / "x.txt", "hello\n")
+    assert (tmp_path / "x.txt").read_text() == "hello\n"
+    with pytest.raises(FileNotFoundError, match="produced nothing"):
+        with atomic_path(tmp_path / "never.txt"):
+            pass
+
+
+def test_a_set_of_files_appears_together_or_not_at_all(tmp_path):
+    a, b = tmp_path / "t.csv", tmp_path / "t.md"
+    write_texts({a: "csv", b: "md"})
+    assert (a.read_text(), b.read_text()) == ("csv", "md")
+
+
+    with pytest.raises(TypeError):
+        write_texts({a: "new csv", b: 3})  # the second file fails: neither is replaced
+    assert (a.read_text(), b.read_text()) == ("csv", "md")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv", "t.md"]
