@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from orbsfm.core.geometry import inverse_warp, relative_pose, scale_intrinsics
+from reference_geometry import inverse_warp, relative_pose
+
+from orbsfm.core.geometry import scale_intrinsics
 
 
 def test_scaled_intrinsics_follow_cv2_resize_pixel_centres():

@@ -9,7 +9,8 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from orbsfm.core import geometry as core_geometry
+import reference_geometry as core_geometry
+from orbsfm.core.geometry import scale_intrinsics
 from orbsfm.models import geometry as G
 from orbsfm.models import losses as L
 
@@ -220,7 +221,7 @@ def test_snippet_loss_gt_and_gradients(scene):
     # gradients at half resolution (2 CPU cores): nearest-downsampled exact depth, scaled K
     imgs = F.avg_pool2d(imgs[0], 2)[None]
     depths = depths[0, :, :, ::2, ::2][None]
-    K = torch.from_numpy(core_geometry.scale_intrinsics(scene["K"], SIZE, (SIZE[0] // 2, SIZE[1] // 2))).float()[None]
+    K = torch.from_numpy(scale_intrinsics(scene["K"], SIZE, (SIZE[0] // 2, SIZE[1] // 2))).float()[None]
     depth_var = (depths * 1.05).requires_grad_(True)
     pose_var = torch.cat(fwd, 0).clone().view(1, 2, 6)
     pose_var[0, :, 0] += 0.05
@@ -263,7 +264,7 @@ def test_end_to_end_networks_get_gradients(scene):
 
     torch.manual_seed(0)
     h, w = 64, 96  # multiples of 32; H >= 64 for the decoder's reflection padding at 1/32 scale
-    K = torch.from_numpy(core_geometry.scale_intrinsics(scene["K"], SIZE, (w, h))).float()[None]
+    K = torch.from_numpy(scale_intrinsics(scene["K"], SIZE, (w, h))).float()[None]
     imgs = F.interpolate(torch.cat(scene["img"]), size=(h, w), mode="bilinear", align_corners=False)  # (3, 3, h, w)
     depth_net, pose_net = DepthNet(depth=18), make_posenet("baseline")
     disps = depth_net(imgs, all_scales=True)  # frames batched: 4 scales of (3, 1, h/2^s, w/2^s)

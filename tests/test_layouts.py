@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import TINY_FRAMES
-from orbsfm.core.geometry import photometric_check, relative_pose
+from reference_geometry import photometric_check, relative_pose
 from orbsfm.io import kitti_odometry, kitti_raw, vkitti2
 from orbsfm.io.images import read_depth_png, read_rgb
 from orbsfm.synth import layouts, rig

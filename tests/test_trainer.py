@@ -132,7 +132,7 @@ def test_overfitting_one_snippet_cuts_the_photometric_loss_by_half(tiny_sets, tm
 
 
 def test_work_state_is_kept_only_for_the_same_options_and_stores(tmp_path, caplog):
-    from orbsfm.cli.train import _fresh_work_state, fingerprint
+    from orbsfm.train.workstate import fingerprint, fresh_work_state
 
     store = tmp_path / "s.zarr"
     store.mkdir()
@@ -143,10 +143,10 @@ def test_work_state_is_kept_only_for_the_same_options_and_stores(tmp_path, caplo
     assert fingerprint({"lr": 1e-4}, manifest, [store]) == key
     assert fingerprint({"lr": 2e-4}, manifest, [store]) != key
     work = tmp_path / "train"
-    _fresh_work_state(work, key)
+    fresh_work_state(work, key)
     (work / "checkpoint_latest.pt").write_bytes(b"x")
-    _fresh_work_state(work, key)  # a killed job restarted on the same inputs: resume
+    fresh_work_state(work, key)  # a killed job restarted on the same inputs: resume
     assert (work / "checkpoint_latest.pt").is_file()
     (store / "zarr.json").write_text('{"attributes": {"created_utc": "2"}}')  # the store was re-prepared
-    _fresh_work_state(work, fingerprint({"lr": 1e-4}, manifest, [store]))
+    fresh_work_state(work, fingerprint({"lr": 1e-4}, manifest, [store]))
     assert not (work / "checkpoint_latest.pt").exists() and "starting afresh" in caplog.text

@@ -9,6 +9,8 @@ import logging
 import sys
 from typing import Sequence
 
+from orbsfm.evaluate.protocol import ALIGNMENTS, DEVKIT_LENGTHS_M, PAPER_ALIGNMENT, PRECISIONS
+
 
 def size_arg(text: str) -> tuple[int, int]:
     """``832x256`` -> (832, 256)."""
@@ -148,12 +150,12 @@ def _evaluate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("evaluate", help="ATE, KITTI segment errors and RPE of a KITTI pose file")
     p.add_argument("--gt", required=True, help="ground-truth KITTI pose file (12 columns)")
     p.add_argument("--pred", required=True, help="prediction: 12 columns, or 13 with the frame index first")
-    p.add_argument("--align", choices=["none", "scale", "6dof", "7dof"], default="7dof",
+    p.add_argument("--align", choices=ALIGNMENTS, default=PAPER_ALIGNMENT,
                    help="alignment of the prediction to the ground truth (paper: 7dof)")
-    p.add_argument("--precision", choices=["double", "devkit"], default="double",
+    p.add_argument("--precision", choices=PRECISIONS, default=PRECISIONS[0],
                    help="double: kitti-odom-eval's arithmetic (the paper's numbers); devkit: the official "
                         "C++ devkit's 32-bit floats, row for row")
-    p.add_argument("--lengths", type=float, nargs="+", default=[100.0 * i for i in range(1, 9)], metavar="M",
+    p.add_argument("--lengths", type=float, nargs="+", default=list(DEVKIT_LENGTHS_M), metavar="M",
                    help="segment lengths in m (default: the devkit's 100 200 ... 800)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.add_argument("--out", help="also write the JSON object to this file")
@@ -205,7 +207,7 @@ def _figures(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plot-trajectories", help="top view of ground truth and predictions, aligned as evaluated (Fig. 6)")
     p.add_argument("--gt", required=True, help="ground-truth KITTI pose file")
     p.add_argument("--pred", nargs="+", required=True, metavar="LABEL=PATH", help="predicted KITTI pose files")
-    p.add_argument("--align", choices=["none", "scale", "6dof", "7dof"], default="7dof")
+    p.add_argument("--align", choices=ALIGNMENTS, default=PAPER_ALIGNMENT)
     p.add_argument("--title", default="")
     p.add_argument("--out", required=True, help="PNG to write")
     p.set_defaults(module="orbsfm.cli.figures", command="plot-trajectories")

@@ -10,12 +10,7 @@ from orbsfm.cli.arguments import positive
 from orbsfm.errors import InvalidValueError
 from orbsfm.synth import layouts, rig
 from orbsfm.synth.render import CONDITIONS
-
-
-def _bar(total: int, desc: str, quiet: bool):
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=desc, unit="frame", disable=quiet, mininterval=1.0)
+from orbsfm.tools.progress import progress_bar
 
 
 def run(args: argparse.Namespace) -> int:
@@ -29,15 +24,15 @@ def run(args: argparse.Namespace) -> int:
         layouts.write_kitti_raw_calib(Path(args.out), args.size)
     elif args.layout == "kitti-raw-drive":
         drive = layouts.make_drive(args.seed, args.frames)
-        with _bar(args.frames * len(args.cameras), f"synth {Path(args.out).name}", args.quiet) as bar:
+        with progress_bar(args.frames * len(args.cameras), f"synth {Path(args.out).name}", args.quiet) as bar:
             layouts.write_kitti_raw_drive(Path(args.out), drive, args.size, args.cameras, bar.update)
     elif args.layout == "kitti-odometry":
         drive = layouts.make_drive(args.seed, args.frames)
-        with _bar(args.frames, f"synth odometry {args.sequence}", args.quiet) as bar:
+        with progress_bar(args.frames, f"synth odometry {args.sequence}", args.quiet) as bar:
             layouts.write_kitti_odometry(Path(args.root), args.sequence, drive, args.size, args.camera, bar.update)
     elif args.layout == "vkitti2":
         drive = layouts.make_drive(args.seed, args.frames, stops=False)
-        with _bar(args.frames, f"synth {Path(args.out).name}", args.quiet) as bar:
+        with progress_bar(args.frames, f"synth {Path(args.out).name}", args.quiet) as bar:
             layouts.write_vkitti2_scene(Path(args.out), drive, args.conditions, args.size, bar.update)
     elif args.layout == "all":
         # imported by name: the config validator is not part of what the rendering rules run

@@ -13,31 +13,7 @@ from orbsfm.cli.arguments import json_option
 from orbsfm.errors import InputError
 from orbsfm.io.atomic import write_texts
 from orbsfm.tables.build import build_table, to_markdown
-from orbsfm.tables.provenance import ProvenanceGraph, audit
-
-
-def provenance_path(table_csv: str | Path) -> Path:
-    p = Path(table_csv)
-    return p.with_name(p.name.removesuffix(".csv") + ".provenance.json")
-
-
-def trace(spec: dict) -> ProvenanceGraph:
-    """The provenance graph of every cell of a table spec."""
-    graph = ProvenanceGraph()
-    for cell in spec["cells"]:
-        kind = cell.get("kind", "model")
-        if kind == "model":
-            pred = graph.prediction(cell["prediction"])
-        elif kind == "constant_velocity":
-            pred = graph.guess(cell["prediction"], cell["store"])
-        else:
-            pred = graph.external_prediction(cell["prediction"])
-        gt_from = cell["store"] if cell.get("dataset") != "kitti_odometry" else None
-        gt = graph.ground_truth(cell["ground_truth"], gt_from)
-        root = graph.metrics(cell["metrics"], pred, gt)
-        keys = ("method", "iterations", "selective", "frames", "sequence", "scene", "condition")
-        graph.add_row({k: cell[k] for k in keys if k in cell}, root)
-    return graph
+from orbsfm.tables.provenance import audit, provenance_path, trace
 
 
 def run(args: argparse.Namespace) -> int:

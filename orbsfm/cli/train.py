@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import shutil
 from pathlib import Path
 
@@ -18,42 +17,14 @@ from orbsfm.data.snippets import SnippetDataset
 from orbsfm.io.atomic import atomic_path
 from orbsfm.train.options import RunOptions
 from orbsfm.train.trainer import Trainer
+from orbsfm.train.workstate import fingerprint, fresh_work_state
 
-log = logging.getLogger(__name__)
 
 
 def _stores(names: list[str], prepared_dir: Path, orb_dir: Path, uses_orb: bool):
     prep = [prepared_dir / f"{n}.zarr" for n in names]
     orb = [orb_dir / f"{n}.zarr" for n in names] if uses_orb else None
     return prep, orb
-
-
-def fingerprint(options: dict, manifest: Path, stores: list[Path]) -> str:
-    """What the work state was trained from: the options, the manifest, and each store's metadata.
-
-    A store's ``zarr.json`` carries its provenance (parameters, sources, creation
-    time), so a re-prepared or re-extracted store changes the fingerprint without
-    hashing gigabytes of frames.
-    """
-    import hashlib
-
-    h = hashlib.sha256(json.dumps(options, sort_keys=True).encode())
-    h.update(manifest.read_bytes())
-    for s in stores:
-        h.update(str(s).encode())
-        h.update((s / "zarr.json").read_bytes())
-    return h.hexdigest()
-
-
-def _fresh_work_state(work: Path, key: str) -> None:
-    """Keep the work state only if it was made from the same inputs; else start afresh."""
-    stamp = work / "fingerprint.txt"
-    if work.exists() and (not stamp.is_file() or stamp.read_text().strip() != key):
-        if any(work.iterdir()):
-            log.warning("%s: work state from other options or stores; starting afresh", work)
-        shutil.rmtree(work)
-    work.mkdir(parents=True, exist_ok=True)
-    stamp.write_text(key + "\n")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -70,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     work = out / "train"
     stores = [*train_set.prepared, *(train_set.orb or []), *(val_set.prepared if val_set else []),
               *((val_set.orb or []) if val_set else [])]
-    _fresh_work_state(work, fingerprint(opt.to_dict(), Path(args.manifest), [Path(p) for p in stores]))
+    fresh_work_state(work, fingerprint(opt.to_dict(), Path(args.manifest), [Path(p) for p in stores]))
     resolved = {"options": opt.to_dict(), "manifest": str(args.manifest), "prepared_dir": str(prep_dir),
                 "orb_dir": str(orb_dir), "train_stores": manifest["train"], "val_stores": manifest["val"],
                 "train_snippets": len(train_set), "val_snippets": 0 if val_set is None else len(val_set)}

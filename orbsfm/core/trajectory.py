@@ -10,8 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from orbsfm.errors import InvalidValueError
-
-ALIGNMENTS = ("none", "scale", "6dof", "7dof")
+from orbsfm.evaluate.protocol import ALIGNMENTS, PAPER_ALIGNMENT
 
 
 def chain(relative: np.ndarray) -> np.ndarray:
@@ -56,7 +55,7 @@ def umeyama(src: np.ndarray, dst: np.ndarray, with_scale: bool = True) -> tuple[
     return s, R, mu_d - s * R @ mu_s
 
 
-def fit_alignment(pred: np.ndarray, gt: np.ndarray, mode: str = "7dof") -> tuple[float, np.ndarray, np.ndarray]:
+def fit_alignment(pred: np.ndarray, gt: np.ndarray, mode: str = PAPER_ALIGNMENT) -> tuple[float, np.ndarray, np.ndarray]:
     """(s, R, t) with gt ~ s R pred + t on (N, 3) positions, for an alignment mode.
 
     none: (1, I, 0); scale: the least-squares factor alone; 6dof: Umeyama
@@ -71,7 +70,7 @@ def fit_alignment(pred: np.ndarray, gt: np.ndarray, mode: str = "7dof") -> tuple
     return umeyama(pred, gt, with_scale=mode == "7dof")
 
 
-def align(pred: np.ndarray, gt: np.ndarray, mode: str = "7dof") -> np.ndarray:
+def align(pred: np.ndarray, gt: np.ndarray, mode: str = PAPER_ALIGNMENT) -> np.ndarray:
     """Prediction aligned to ground truth (both re-expressed relative to their first frame).
 
     The positions are mapped by ``fit_alignment``'s (s, R, t), the rotations by R.
@@ -86,7 +85,7 @@ def align(pred: np.ndarray, gt: np.ndarray, mode: str = "7dof") -> np.ndarray:
     return out
 
 
-def ate(pred: np.ndarray, gt: np.ndarray, mode: str = "7dof") -> float:
+def ate(pred: np.ndarray, gt: np.ndarray, mode: str = PAPER_ALIGNMENT) -> float:
     """Absolute trajectory error: RMSE of position differences after ``align``."""
     a = align(pred, gt, mode)
     d = a[:, :3, 3] - relative_to_first(gt)[:, :3, 3]

@@ -37,10 +37,10 @@ import numpy as np
 
 from orbsfm.core.trajectory import ALIGNMENTS, fit_alignment, total_turn
 from orbsfm.errors import InvalidValueError
+from orbsfm.evaluate.protocol import DEVKIT_LENGTHS_M, PAPER_ALIGNMENT, PRECISIONS
 
-LENGTHS_M = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
+LENGTHS_M = DEVKIT_LENGTHS_M
 STEP_FRAMES = 10
-PRECISIONS = ("double", "devkit")
 MIN_TURN_DEG = 1.0  # below this true turn, a turn error in % of it is not reported
 
 
@@ -234,7 +234,7 @@ def _rotation_angle(R: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(d, -1.0, 1.0))
 
 
-def evaluate(gt: np.ndarray, pred: np.ndarray, frames: np.ndarray | None = None, align_mode: str = "7dof",
+def evaluate(gt: np.ndarray, pred: np.ndarray, frames: np.ndarray | None = None, align_mode: str = PAPER_ALIGNMENT,
              precision: str = "double", lengths: tuple[float, ...] = LENGTHS_M) -> Evaluation:
     """All metrics of one sequence.
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from orbsfm.core.trajectory import align, relative_to_first
 from orbsfm.errors import InvalidValueError
+from orbsfm.evaluate.protocol import PAPER_ALIGNMENT
 from orbsfm.io.atomic import atomic_path
 
 
@@ -19,7 +20,7 @@ def save_figure(fig, out: str | Path) -> None:
 
 
 def plot_trajectories(gt: np.ndarray, predictions: Mapping[str, np.ndarray], out: str | Path, *,
-                      align_mode: str = "7dof", title: str = "") -> dict[str, float]:
+                      align_mode: str = PAPER_ALIGNMENT, title: str = "") -> dict[str, float]:
     """Plot x-z (top view) of ground truth and predictions, each aligned as evaluated.
 
     Args:

@@ -17,7 +17,6 @@ from orbsfm.io.sequence import SequenceSource, require_frames, require_min_frame
 
 OXTS_FIELDS = 30
 DRIVE_RE = re.compile(r"^(\d{4}_\d{2}_\d{2})_drive_(\d{4})(?:_sync)?$")
-CALIB_FILES = ("calib_cam_to_cam.txt", "calib_imu_to_velo.txt", "calib_velo_to_cam.txt")
 
 
 def parse_drive(name: str) -> tuple[str, str]:

@@ -34,7 +34,9 @@ def _shape_error(name: str, expected: str, x: torch.Tensor) -> ValueError:
     return ValueError(f"{name} must have shape {expected}, got {tuple(x.shape)}")
 
 
-def _check(name: str, x: torch.Tensor, expected: str, dims: int, fixed: dict[int, int] | None = None) -> None:
+def check_shape(name: str, x: torch.Tensor, expected: str, dims: int, fixed: dict[int, int] | None = None) -> None:
+    """Raise naming ``name`` and its ``expected`` shape unless ``x`` is a tensor of ``dims``
+    dimensions with ``fixed`` {axis: size}."""
     if not isinstance(x, torch.Tensor) or x.dim() != dims:
         raise _shape_error(name, expected, x if isinstance(x, torch.Tensor) else torch.as_tensor(x))
     for axis, size in (fixed or {}).items():
@@ -56,7 +58,7 @@ def euler2mat(angles: torch.Tensor) -> torch.Tensor:
     Returns:
         (B, 3, 3).
     """
-    _check("angles", angles, "(B, 3)", 2, {1: 3})
+    check_shape("angles", angles, "(B, 3)", 2, {1: 3})
     x, y, z = angles[:, 0], angles[:, 1], angles[:, 2]
     zeros = torch.zeros_like(x)
     ones = torch.ones_like(x)
@@ -79,7 +81,7 @@ def mat2euler(R: torch.Tensor) -> torch.Tensor:
     Returns:
         (B, 3) = [rx, ry, rz].
     """
-    _check("R", R, "(B, 3, 3)", 3, {1: 3, 2: 3})
+    check_shape("R", R, "(B, 3, 3)", 3, {1: 3, 2: 3})
     rx = torch.atan2(-R[:, 1, 2], R[:, 2, 2])
     ry = torch.atan2(R[:, 0, 2], torch.sqrt(R[:, 0, 0] ** 2 + R[:, 0, 1] ** 2))
     rz = torch.atan2(-R[:, 0, 1], R[:, 0, 0])
@@ -88,7 +90,7 @@ def mat2euler(R: torch.Tensor) -> torch.Tensor:
 
 def pose_vec2mat(vec: torch.Tensor) -> torch.Tensor:
     """(B, 6) = [tx, ty, tz, rx, ry, rz] -> (B, 3, 4) = [R | t], ``R = Rx Ry Rz``."""
-    _check("vec", vec, "(B, 6)", 2, {1: 6})
+    check_shape("vec", vec, "(B, 6)", 2, {1: 6})
     return torch.cat([euler2mat(vec[:, 3:]), vec[:, :3, None]], dim=2)
 
 
@@ -101,7 +103,7 @@ def mat2pose_vec(T: torch.Tensor) -> torch.Tensor:
 
 def to_homogeneous(T: torch.Tensor) -> torch.Tensor:
     """(B, 3, 4) -> (B, 4, 4) with last row [0, 0, 0, 1]."""
-    _check("T", T, "(B, 3, 4)", 3, {1: 3, 2: 4})
+    check_shape("T", T, "(B, 3, 4)", 3, {1: 3, 2: 4})
     row = torch.zeros(T.shape[0], 1, 4, device=T.device, dtype=T.dtype)
     row[:, 0, 3] = 1
     return torch.cat([T, row], dim=1)
@@ -125,8 +127,8 @@ def backproject(depth: torch.Tensor, K_inv: torch.Tensor) -> torch.Tensor:
     Returns:
         (B, 3, H, W) points in the camera frame.
     """
-    _check("depth", depth, "(B, 1, H, W)", 4, {1: 1})
-    _check("K_inv", K_inv, "(B, 3, 3)", 3, {0: depth.shape[0], 1: 3, 2: 3})
+    check_shape("depth", depth, "(B, 1, H, W)", 4, {1: 1})
+    check_shape("K_inv", K_inv, "(B, 3, 3)", 3, {0: depth.shape[0], 1: 3, 2: 3})
     b, _, h, w = depth.shape
     pix = pixel_grid(h, w, depth.device, depth.dtype).view(1, 3, h * w)
     rays = K_inv.to(depth.dtype) @ pix  # (B, 3, HW)
@@ -146,12 +148,12 @@ def project(points: torch.Tensor, K: torch.Tensor, T: torch.Tensor | None = None
         z (B, 1, H, W), the depth of the points in the destination camera. Pixels
         are divided by ``max(z, 1e-3)``; test ``z > 1e-3`` for validity.
     """
-    _check("points", points, "(B, 3, H, W)", 4, {1: 3})
+    check_shape("points", points, "(B, 3, H, W)", 4, {1: 3})
     b, _, h, w = points.shape
-    _check("K", K, "(B, 3, 3)", 3, {0: b, 1: 3, 2: 3})
+    check_shape("K", K, "(B, 3, 3)", 3, {0: b, 1: 3, 2: 3})
     flat = points.reshape(b, 3, h * w)
     if T is not None:
-        _check("T", T, "(B, 3, 4)", 3, {0: b, 1: 3, 2: 4})
+        check_shape("T", T, "(B, 3, 4)", 3, {0: b, 1: 3, 2: 4})
         T = T.to(points.dtype)
         flat = T[:, :, :3] @ flat + T[:, :, 3:]
     cam = K.to(points.dtype) @ flat
@@ -181,8 +183,8 @@ def sample(img: torch.Tensor, pixel_coords: torch.Tensor, padding_mode: str = "b
     Returns:
         (B, C, H', W').
     """
-    _check("img", img, "(B, C, H, W)", 4)
-    _check("pixel_coords", pixel_coords, "(B, H', W', 2)", 4, {0: img.shape[0], 3: 2})
+    check_shape("img", img, "(B, C, H, W)", 4)
+    check_shape("pixel_coords", pixel_coords, "(B, H', W', 2)", 4, {0: img.shape[0], 3: 2})
     _check_padding(padding_mode)
     h, w = img.shape[-2:]
     scale = torch.tensor([2.0 / max(w - 1, 1), 2.0 / max(h - 1, 1)], device=img.device, dtype=img.dtype)
@@ -193,10 +195,10 @@ def sample(img: torch.Tensor, pixel_coords: torch.Tensor, padding_mode: str = "b
 def _reproject(depth: torch.Tensor, pose: torch.Tensor,
                K: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Target pixels -> (pixel_coords (B, H, W, 2), z (B, 1, H, W), valid (B, 1, H, W)) in the reference view."""
-    _check("depth", depth, "(B, 1, H, W)", 4, {1: 1})
+    check_shape("depth", depth, "(B, 1, H, W)", 4, {1: 1})
     b, _, h, w = depth.shape
-    _check("pose", pose, f"(B, 6) with B = {b}", 2, {0: b, 1: 6})
-    _check("K", K, f"(B, 3, 3) with B = {b}", 3, {0: b, 1: 3, 2: 3})
+    check_shape("pose", pose, f"(B, 6) with B = {b}", 2, {0: b, 1: 6})
+    check_shape("K", K, f"(B, 3, 3) with B = {b}", 3, {0: b, 1: 3, 2: 3})
     K = K.to(depth.dtype)
     points = backproject(depth, torch.linalg.inv(K))
     pixel_coords, z = project(points, K, pose_vec2mat(pose.to(depth.dtype)))
@@ -225,9 +227,9 @@ def inverse_warp(
         inside [0, W-1] x [0, H-1] (+- 1e-3 px) of the reference image and z > 1e-3), and
         projected_depth (B, 1, H, W): z of the target points in the reference camera.
     """
-    _check("depth", depth, "(B, 1, H, W)", 4, {1: 1})
+    check_shape("depth", depth, "(B, 1, H, W)", 4, {1: 1})
     b, _, h, w = depth.shape
-    _check("img", img, f"(B, C, {h}, {w}) with B = {b}", 4, {0: b, 2: h, 3: w})
+    check_shape("img", img, f"(B, C, {h}, {w}) with B = {b}", 4, {0: b, 2: h, 3: w})
     _check_padding(padding_mode)
     pixel_coords, z, valid = _reproject(depth, pose, K)
     return sample(img, pixel_coords, padding_mode), valid, z
@@ -257,10 +259,10 @@ def inverse_warp_depth(
         camera) and sampled_ref_depth (B, 1, H, W) (``ref_depth`` bilinearly
         sampled where the target pixels land).
     """
-    _check("depth", depth, "(B, 1, H, W)", 4, {1: 1})
+    check_shape("depth", depth, "(B, 1, H, W)", 4, {1: 1})
     b, _, h, w = depth.shape
-    _check("img", img, f"(B, C, {h}, {w}) with B = {b}", 4, {0: b, 2: h, 3: w})
-    _check("ref_depth", ref_depth, f"(B, 1, {h}, {w}) with B = {b}", 4, {0: b, 1: 1, 2: h, 3: w})
+    check_shape("img", img, f"(B, C, {h}, {w}) with B = {b}", 4, {0: b, 2: h, 3: w})
+    check_shape("ref_depth", ref_depth, f"(B, 1, {h}, {w}) with B = {b}", 4, {0: b, 1: 1, 2: h, 3: w})
     _check_padding(padding_mode)
     pixel_coords, z, valid = _reproject(depth, pose, K)
     return (sample(img, pixel_coords, padding_mode), valid, z,

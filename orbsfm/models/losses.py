@@ -13,7 +13,7 @@ import torch
 from torch import nn
 
 from orbsfm.errors import InvalidValueError
-from orbsfm.models.geometry import _check, inverse_warp_depth
+from orbsfm.models.geometry import check_shape, inverse_warp_depth
 
 PHOTO_WEIGHT = 1.0
 SMOOTH_WEIGHT = 0.1
@@ -39,7 +39,7 @@ class SSIM(nn.Module):
         self.C2 = 0.03**2
 
     def forward(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-        _check("x", x, "(B, C, H, W)", 4)
+        check_shape("x", x, "(B, C, H, W)", 4)
         if y.shape != x.shape:
             raise InvalidValueError(f"y must have the shape of x {tuple(x.shape)} (B, C, H, W), got {tuple(y.shape)}")
         x, y = self.refl(x), self.refl(y)
@@ -56,7 +56,7 @@ _SSIM = SSIM()
 
 
 def _check_pair(a: str, x: torch.Tensor, b: str, y: torch.Tensor, expected: str) -> None:
-    _check(a, x, expected, 4)
+    check_shape(a, x, expected, 4)
     if not isinstance(y, torch.Tensor) or y.shape != x.shape:
         got = tuple(y.shape) if isinstance(y, torch.Tensor) else type(y).__name__
         raise InvalidValueError(f"{b} must have the shape of {a} {tuple(x.shape)} {expected}, got {got}")
@@ -136,9 +136,9 @@ def edge_aware_smoothness(disp: torch.Tensor, img: torch.Tensor) -> torch.Tensor
     Returns:
         scalar.
     """
-    _check("disp", disp, "(B, 1, H, W)", 4, {1: 1})
+    check_shape("disp", disp, "(B, 1, H, W)", 4, {1: 1})
     b, _, h, w = disp.shape
-    _check("img", img, f"(B, C, {h}, {w}) with B = {b}", 4, {0: b, 2: h, 3: w})
+    check_shape("img", img, f"(B, C, {h}, {w}) with B = {b}", 4, {0: b, 2: h, 3: w})
     d = disp / (disp.mean((2, 3), keepdim=True) + 1e-7)
     gdx = (d[..., :, :-1] - d[..., :, 1:]).abs()
     gdy = (d[..., :-1, :] - d[..., 1:, :]).abs()
@@ -188,10 +188,10 @@ def pair_loss(
     Returns:
         (photo_loss, geometry_loss), scalars.
     """
-    _check("tgt_img", tgt_img, "(B, 3, H, W)", 4, {1: 3})
+    check_shape("tgt_img", tgt_img, "(B, 3, H, W)", 4, {1: 3})
     _check_pair("tgt_img", tgt_img, "ref_img", ref_img, "(B, 3, H, W)")
     b, _, h, w = tgt_img.shape
-    _check("tgt_depth", tgt_depth, f"(B, 1, {h}, {w}) with B = {b}", 4, {0: b, 1: 1, 2: h, 3: w})
+    check_shape("tgt_depth", tgt_depth, f"(B, 1, {h}, {w}) with B = {b}", 4, {0: b, 1: 1, 2: h, 3: w})
     warped, valid, z, sampled = inverse_warp_depth(ref_img, tgt_depth, ref_depth, pose, K, padding_mode)
     diff_depth = geometry_consistency(z, sampled)
     mask = valid
@@ -265,9 +265,9 @@ def snippet_loss(
     Returns:
         dict of scalars: total, photometric, smoothness, geometry.
     """
-    _check("imgs", imgs, "(B, 3, 3, H, W)", 5, {1: 3, 2: 3})
+    check_shape("imgs", imgs, "(B, 3, 3, H, W)", 5, {1: 3, 2: 3})
     b, _, _, h, w = imgs.shape
-    _check("depths", depths, f"(B, 3, 1, {h}, {w}) with B = {b}", 5, {0: b, 1: 3, 2: 1, 3: h, 4: w})
+    check_shape("depths", depths, f"(B, 3, 1, {h}, {w}) with B = {b}", 5, {0: b, 1: 3, 2: 1, 3: h, 4: w})
     if len(weights) != 3:
         raise InvalidValueError(f"weights must be (photo, smooth, geometry), got {weights!r}")
     fwd, inv = _poses(poses, poses_inv)

@@ -31,8 +31,8 @@ import cv2
 import numpy as np
 
 from orbsfm.errors import InvalidValueError
+from orbsfm.synth.rig import CAMERA_HEIGHT_M  # one camera height: the rig's
 
-CAMERA_HEIGHT_M = 1.65
 """Height of the camera optical centre above the ground (KITTI: 1.65 m)."""
 
 KIND_BUILDING = 0
@@ -184,11 +184,6 @@ class Trajectory:
         t[:, 2, 3] = self.position[:, 1]
         t[:, 3, 3] = 1.0
         return t
-
-
-def camera_height_m() -> float:
-    """Camera optical-centre height above the ground, metres."""
-    return CAMERA_HEIGHT_M
 
 
 def camera_mount(height_m: float = CAMERA_HEIGHT_M, right_m: float = 0.0,

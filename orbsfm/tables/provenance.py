@@ -176,9 +176,9 @@ class ProvenanceGraph:
 
 def code_version() -> dict[str, Any]:
     import orbsfm
-    from orbsfm.tools.provenance import _git_commit
+    from orbsfm.tools.provenance import git_commit
 
-    commit = _git_commit()
+    commit = git_commit()
     return {"orbsfm": orbsfm.__version__, "git_commit": commit.removesuffix("-dirty") if commit else None,
             "dirty": bool(commit and commit.endswith("-dirty"))}
 
@@ -263,3 +263,27 @@ def audit(data: Mapping[str, Any]) -> AuditResult:
         lines.append("row " + " ".join(f"{k}={v}" for k, v in r["row"].items()))
         walk(r["root"], "", True, 0)
     return AuditResult(tables, checks, lines)
+
+
+def provenance_path(table_csv: str | Path) -> Path:
+    p = Path(table_csv)
+    return p.with_name(p.name.removesuffix(".csv") + ".provenance.json")
+
+
+def trace(spec: dict) -> ProvenanceGraph:
+    """The provenance graph of every cell of a table spec."""
+    graph = ProvenanceGraph()
+    for cell in spec["cells"]:
+        kind = cell.get("kind", "model")
+        if kind == "model":
+            pred = graph.prediction(cell["prediction"])
+        elif kind == "constant_velocity":
+            pred = graph.guess(cell["prediction"], cell["store"])
+        else:
+            pred = graph.external_prediction(cell["prediction"])
+        gt_from = cell["store"] if cell.get("dataset") != "kitti_odometry" else None
+        gt = graph.ground_truth(cell["ground_truth"], gt_from)
+        root = graph.metrics(cell["metrics"], pred, gt)
+        keys = ("method", "iterations", "selective", "frames", "sequence", "scene", "condition")
+        graph.add_row({k: cell[k] for k in keys if k in cell}, root)
+    return graph

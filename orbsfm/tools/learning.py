@@ -126,6 +126,7 @@ def score_routes(pose_net, routes: Sequence[tuple[str, Path, Path]], densify: Ma
                  ) -> list[RouteScore]:
     """Predict every route with ``pose_net`` (through :func:`predict_trajectory`) and score it."""
     from orbsfm.core.trajectory import ate, constant_velocity, total_turn
+    from orbsfm.evaluate.protocol import PAPER_ALIGNMENT
     from orbsfm.data.snippets import SnippetDataset
     from orbsfm.infer.trajectory import predict_trajectory
     from orbsfm.io.store import open_prepared
@@ -140,7 +141,7 @@ def score_routes(pose_net, routes: Sequence[tuple[str, Path, Path]], densify: Ma
         rel = np.linalg.inv(pred[:-1]) @ pred[1:]
         steps = rel[:, :3, 3]
         forward = float((steps.mean(0) / max(np.linalg.norm(steps, axis=1).mean(), 1e-12))[2])
-        scores.append(RouteScore(name, ate(pred, gt, "7dof"), ate(constant_velocity(len(gt)), gt, "7dof"),
+        scores.append(RouteScore(name, ate(pred, gt, PAPER_ALIGNMENT), ate(constant_velocity(len(gt)), gt, PAPER_ALIGNMENT),
                                  total_turn(pred), total_turn(gt), forward))
     pose_net.train(was_training)
     return scores

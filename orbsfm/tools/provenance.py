@@ -12,7 +12,7 @@ from typing import Any, Mapping
 import orbsfm
 
 
-def _git_commit() -> str | None:
+def git_commit() -> str | None:
     repo = Path(orbsfm.__file__).resolve().parent.parent
     try:
         out = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
@@ -36,7 +36,7 @@ def provenance(stage: str, parameters: Mapping[str, Any], sources: Mapping[str, 
         "parameters": dict(parameters),
         "sources": dict(sources),
         "orbsfm_version": orbsfm.__version__,
-        "git_commit": _git_commit(),
+        "git_commit": git_commit(),
         "command": sys.argv,
         "created_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
         "host": platform.node(),

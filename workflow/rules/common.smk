@@ -9,9 +9,14 @@ from pathlib import Path
 sys.path.insert(0, str(Path(workflow.basedir)))  # the orbsfm package beside this Snakefile
 # Jobs run `orbsfm` from the environment that runs Snakemake, activated or not
 # (`.venv/bin/snakemake ...` from a plain shell): its bin/ goes first on their PATH.
+envvars:
+    "PATH",
+
+
 os.environ["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
 
 from orbsfm.config import validate_config
+from orbsfm.evaluate.protocol import protocol as evaluation_protocol
 from orbsfm.orb.params import OrbParams, orb_id
 from orbsfm.tools.sources import stage_sources
 
@@ -103,7 +108,9 @@ def kitti_raw_training_stores(kind):
 
 
 # ---- test time: which sequences, which SOA settings
-LENGTHS = [100.0 * i for i in range(1, 9)]  # the KITTI devkit's segment lengths (m)
+EVAL = evaluation_protocol(config.get("evaluation"))  # align, precision, segment_lengths
+# a prepared store -> a KITTI pose file (`orbsfm export-poses` / `constant-velocity`)
+STORE_POSES_INPUT = dict(store="prepared/{dataset}/{sequence}.zarr", src=sources("orbsfm.cli.inspect"))
 RUNS = [*config.get("training", {}).get("runs", {}), *config.get("imported", {})]
 SETTINGS = config.get("adaptation", {})
 TABLES = config.get("tables", {})
@@ -234,7 +241,7 @@ def table_cells(name):
 def table_spec(name):
     return {"table": name, "cells": table_cells(name), "paper": TABLES.get("paper"),
             "synthetic": SYN is not None,
-            "protocol": dict(config.get("evaluation", {"align": "7dof", "precision": "double"}))}
+            "protocol": dict(EVAL)}
 
 
 def table_targets():

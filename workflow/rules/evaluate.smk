@@ -4,13 +4,18 @@
 # the prepared store's poses written as a KITTI pose file. Prediction folders
 # named under tables.table1.external are evaluated by the same command.
 
+# the protocol, the same for every prediction (config `evaluation`, defaults filled in)
+EVALUATE_PARAMS = dict(align=EVAL["align"], precision=EVAL["precision"],
+                       lengths=" ".join(f"{v:g}" for v in EVAL["segment_lengths"]))
+EVALUATE_SHELL = ("orbsfm evaluate --gt {input.gt} --pred {input.pred} --align {params.align} --precision {params.precision} "
+                  "--lengths {params.lengths} --out {output.metrics} --segments {output.segments} > {log} 2>&1")
+
 
 rule groundtruth:
     output:
         "groundtruth/{dataset}/{sequence}.txt",
     input:
-        store="prepared/{dataset}/{sequence}.zarr",
-        src=sources("orbsfm.cli.inspect"),
+        **STORE_POSES_INPUT,
     wildcard_constraints:
         dataset="vkitti2|kitti_raw",
     threads: threads_of("evaluate")
@@ -33,9 +38,7 @@ rule evaluate:
         pred="predictions/{run}/{adapt_id}/{dataset}/{sequence}.txt",
         src=sources("orbsfm.cli.evaluate"),
     params:
-        align=config.get("evaluation", {}).get("align", "7dof"),
-        precision=config.get("evaluation", {}).get("precision", "double"),
-        lengths=" ".join(f"{v:g}" for v in config.get("evaluation", {}).get("segment_lengths", LENGTHS)),
+        **EVALUATE_PARAMS,
     wildcard_constraints:
         run="|".join([*RUNS, "constant_velocity"]),
     threads: threads_of("evaluate")
@@ -46,8 +49,7 @@ rule evaluate:
     conda:
         ENV
     shell:
-        "orbsfm evaluate --gt {input.gt} --pred {input.pred} --align {params.align} "
-        "--precision {params.precision} --lengths {params.lengths} --out {output.metrics} --segments {output.segments} > {log} 2>&1"
+        EVALUATE_SHELL
 
 
 rule evaluate_external:
@@ -59,9 +61,7 @@ rule evaluate_external:
         pred=lambda w: f"{EXTERNAL[w.label]}/{w.sequence}.txt",
         src=sources("orbsfm.cli.evaluate"),
     params:
-        align=config.get("evaluation", {}).get("align", "7dof"),
-        precision=config.get("evaluation", {}).get("precision", "double"),
-        lengths=" ".join(f"{v:g}" for v in config.get("evaluation", {}).get("segment_lengths", LENGTHS)),
+        **EVALUATE_PARAMS,
     wildcard_constraints:
         label="|".join(EXTERNAL) or "no-external-configured",
     threads: threads_of("evaluate")
@@ -72,5 +72,4 @@ rule evaluate_external:
     conda:
         ENV
     shell:
-        "orbsfm evaluate --gt {input.gt} --pred {input.pred} --align {params.align} "
-        "--precision {params.precision} --lengths {params.lengths} --out {output.metrics} --segments {output.segments} > {log} 2>&1"
+        EVALUATE_SHELL

@@ -14,7 +14,7 @@ rule plot_trajectories:
     params:
         preds=lambda w: " ".join(shlex.quote(f"{c['method']}={c['prediction']}")
                                  for c in trajectory_cells(w.dataset, w.sequence)),
-        align=config.get("evaluation", {}).get("align", "7dof"),
+        align=EVAL["align"],
     threads: threads_of("figures")
     resources:
         **resources_of("figures"),

@@ -4,21 +4,25 @@
 # is only read). adapt_id "none" = plain inference. The constant-velocity guess
 # (a straight line, the reference every method must beat) is predictions/constant_velocity/none/.
 
+# what plain inference and SOA read and pass alike
+PREDICT_INPUT = dict(checkpoint="models/{run}/checkpoint_best.pt", store="prepared/{dataset}/{sequence}.zarr",
+                     orb=test_orb_input, src=sources("orbsfm.cli.infer"))
+PREDICT_ARGS = ("--checkpoint {input.checkpoint} --store {input.store} {params.orb} "
+                "--out {output.poses} --record {output.record} --threads {threads}")
+TEST_DATASETS = "kitti_odometry|vkitti2|kitti_raw"
+PREDICT_WILDCARDS = dict(run="|".join(RUNS) or "no-run-configured", dataset=TEST_DATASETS)
+
 
 rule infer:
     output:
         poses="predictions/{run}/none/{dataset}/{sequence}.txt",
         record="predictions/{run}/none/{dataset}/{sequence}.h5",
     input:
-        checkpoint="models/{run}/checkpoint_best.pt",
-        store="prepared/{dataset}/{sequence}.zarr",
-        orb=test_orb_input,
-        src=sources("orbsfm.cli.infer"),
+        **PREDICT_INPUT,
     params:
         orb=test_orb_arg,
     wildcard_constraints:
-        run="|".join(RUNS) or "no-run-configured",
-        dataset="kitti_odometry|vkitti2|kitti_raw",
+        **PREDICT_WILDCARDS,
     threads: threads_of("infer")
     resources:
         **resources_of("infer"),
@@ -27,8 +31,7 @@ rule infer:
     conda:
         ENV
     shell:
-        "orbsfm -q infer --checkpoint {input.checkpoint} --store {input.store} {params.orb} "
-        "--out {output.poses} --record {output.record} --threads {threads} > {log} 2>&1"
+        f"orbsfm -q infer {PREDICT_ARGS} > {{log}} 2>&1"
 
 
 rule adapt:
@@ -37,17 +40,13 @@ rule adapt:
         record="predictions/{run}/{adapt_id}/{dataset}/{sequence}.h5",
         weights="predictions/{run}/{adapt_id}/{dataset}/{sequence}.pt",
     input:
-        checkpoint="models/{run}/checkpoint_best.pt",
-        store="prepared/{dataset}/{sequence}.zarr",
-        orb=test_orb_input,
-        src=sources("orbsfm.cli.infer"),
+        **PREDICT_INPUT,
     params:
         orb=test_orb_arg,
         options=lambda w: json.dumps(ADAPT[w.adapt_id], sort_keys=True),
     wildcard_constraints:
-        run="|".join(RUNS) or "no-run-configured",
         adapt_id="|".join(ADAPT) or "no-soa-configured",
-        dataset="kitti_odometry|vkitti2|kitti_raw",
+        **PREDICT_WILDCARDS,
     threads: threads_of("adapt")
     resources:
         **resources_of("adapt"),
@@ -56,19 +55,17 @@ rule adapt:
     conda:
         ENV
     shell:
-        "orbsfm -q adapt --checkpoint {input.checkpoint} --store {input.store} {params.orb} "
-        "--options {params.options:q} --out {output.poses} --record {output.record} "
-        "--adapted-checkpoint {output.weights} --threads {threads} > {log} 2>&1"
+        f"orbsfm -q adapt {PREDICT_ARGS} --options {{params.options:q}} "
+        "--adapted-checkpoint {output.weights} > {log} 2>&1"
 
 
 rule constant_velocity:
     output:
         "predictions/constant_velocity/none/{dataset}/{sequence}.txt",
     input:
-        store="prepared/{dataset}/{sequence}.zarr",
-        src=sources("orbsfm.cli.inspect"),
+        **STORE_POSES_INPUT,
     wildcard_constraints:
-        dataset="kitti_odometry|vkitti2|kitti_raw",
+        dataset=TEST_DATASETS,
     threads: threads_of("evaluate")
     resources:
         **resources_of("evaluate"),

@@ -1,5 +1,10 @@
 # Native trees -> prepared/{dataset}/{sequence}.zarr (resized frames, K, poses).
 
+# what every prepare rule passes the same way
+PREPARE_PARAMS = dict(size=SIZE, interpolation=PREP["interpolation"], compression=PREP.get("compression", "none"))
+PREPARE_ARGS = ("--size {params.size} --interpolation {params.interpolation} --compression {params.compression} "
+                "--out {output} > {log} 2>&1")
+
 
 if RAW is not None:
 
@@ -12,9 +17,7 @@ if RAW is not None:
             src=sources("orbsfm.cli.prepare"),
         params:
             root=lambda w, input: parent(input.calib, 2),
-            size=SIZE,
-            interpolation=PREP["interpolation"],
-            compression=PREP.get("compression", "none"),
+            **PREPARE_PARAMS,
             selection=(
                 f"--static-frames {RAW['static_frames']}"
                 if RAW["static_frames"]
@@ -33,8 +36,7 @@ if RAW is not None:
             ENV
         shell:
             "orbsfm prepare kitti-raw --root {params.root} --drive {wildcards.date}_drive_{wildcards.number} "
-            "--camera {wildcards.camera} {params.selection} --size {params.size} "
-            "--interpolation {params.interpolation} --compression {params.compression} --out {output} > {log} 2>&1"
+            f"--camera {{wildcards.camera}} {{params.selection}} {PREPARE_ARGS}"
 
 
 if RAW is not None:
@@ -76,9 +78,7 @@ if ODO is not None:
         params:
             root=lambda w, input: parent(input.seq, 2),
             camera=ODO["camera"],
-            size=SIZE,
-            interpolation=PREP["interpolation"],
-            compression=PREP.get("compression", "none"),
+            **PREPARE_PARAMS,
         wildcard_constraints:
             sequence=r"\d{2}",
         threads: threads_of("prepare")
@@ -90,8 +90,7 @@ if ODO is not None:
             ENV
         shell:
             "orbsfm prepare kitti-odometry --root {params.root} --sequence {wildcards.sequence} "
-            "--camera {params.camera} --size {params.size} --interpolation {params.interpolation} --compression {params.compression} "
-            "--out {output} > {log} 2>&1"
+            f"--camera {{params.camera}} {PREPARE_ARGS}"
 
 
 if VK2 is not None:
@@ -105,9 +104,7 @@ if VK2 is not None:
         params:
             root=lambda w, input: parent(input.scene),
             camera=VK2["camera"],
-            size=SIZE,
-            interpolation=PREP["interpolation"],
-            compression=PREP.get("compression", "none"),
+            **PREPARE_PARAMS,
         wildcard_constraints:
             scene=r"\d{2}",
         threads: threads_of("prepare")
@@ -119,5 +116,4 @@ if VK2 is not None:
             ENV
         shell:
             "orbsfm prepare vkitti2 --root {params.root} --scene {wildcards.scene} --condition {wildcards.condition} "
-            "--camera {params.camera} --size {params.size} --interpolation {params.interpolation} --compression {params.compression} "
-            "--out {output} > {log} 2>&1"
+            f"--camera {{params.camera}} {PREPARE_ARGS}"
