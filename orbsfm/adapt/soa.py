@@ -66,30 +66,22 @@ def snippet_losses(depth_net: torch.nn.Module, pose_net: torch.nn.Module, rgb: t
         directions and frames, as the training loss is), total, and ``pose``
         (1, 6) = frame 0 -> 1.
     """
-    from orbsfm.models.losses import edge_aware_smoothness, pair_loss
+    from orbsfm.models.losses import frame_pairs_loss
 
     length = rgb.shape[1]
-    depth = 1.0 / depth_net(net_rgb[0])[:, None]  # (L, 1, 1, H, W)
-    photo = geo = rgb.new_zeros(())
-    first_pose = None
+    depths = (1.0 / depth_net(net_rgb[0]))[None]  # (1, L, 1, H, W)
     pair = lambda a, c, x: torch.cat([x[:, a], x[:, c]], 1)
     o = (lambda a, c: None) if orb is None else (lambda a, c: pair(a, c, orb))
     frame_pairs = [(0, j) for j in range(1, length)] if pairs == "target_first" else \
         [(j, j + 1) for j in range(length - 1)]
+    pair_poses = {}
     for a, j in frame_pairs:
         if getattr(pose_net, "antisymmetric", False):  # both orders in one pass
-            fwd, inv = pose_net.forward_and_reverse(pair(a, j, net_rgb), o(a, j))
+            pair_poses[a, j] = pose_net.forward_and_reverse(pair(a, j, net_rgb), o(a, j))
         else:
-            fwd = pose_net(pair(a, j, net_rgb), o(a, j))
-            inv = pose_net(pair(j, a, net_rgb), o(j, a))
-        if (a, j) == (0, 1):
-            first_pose = fwd
-        p1, g1 = pair_loss(rgb[:, a], rgb[:, j], depth[a], depth[j], fwd, K)
-        p2, g2 = pair_loss(rgb[:, j], rgb[:, a], depth[j], depth[a], inv, K)
-        photo, geo = photo + p1 + p2, geo + g1 + g2
-    smooth = sum(edge_aware_smoothness(1.0 / depth[f], rgb[:, f]) for f in range(length))
-    total = weights.photometric * photo + weights.smoothness * smooth + weights.geometry * geo
-    return {"photometric": photo, "geometry": geo, "smoothness": smooth, "total": total, "pose": first_pose}
+            pair_poses[a, j] = pose_net(pair(a, j, net_rgb), o(a, j)), pose_net(pair(j, a, net_rgb), o(j, a))
+    losses = frame_pairs_loss(rgb, depths, pair_poses, K, (weights.photometric, weights.smoothness, weights.geometry))
+    return {**losses, "pose": pair_poses[0, 1][0] if (0, 1) in pair_poses else None}
 
 
 def _set_bn_mode(module: torch.nn.Module, mode: str) -> None:

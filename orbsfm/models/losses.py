@@ -271,17 +271,50 @@ def snippet_loss(
     if len(weights) != 3:
         raise InvalidValueError(f"weights must be (photo, smooth, geometry), got {weights!r}")
     fwd, inv = _poses(poses, poses_inv)
+    return frame_pairs_loss(imgs, depths, {(1, 0): (fwd[0], inv[0]), (1, 2): (fwd[1], inv[1])}, K, weights,
+                            use_ssim=use_ssim, auto_mask=auto_mask, self_mask=self_mask, padding_mode=padding_mode)
+
+
+def frame_pairs_loss(
+    imgs: torch.Tensor,
+    depths: torch.Tensor,
+    pair_poses: Mapping[tuple[int, int], tuple[torch.Tensor, torch.Tensor]],
+    K: torch.Tensor,
+    weights: tuple[float, float, float] = (PHOTO_WEIGHT, SMOOTH_WEIGHT, GEOMETRY_WEIGHT),
+    *,
+    use_ssim: bool = True,
+    auto_mask: bool = True,
+    self_mask: bool = True,
+    padding_mode: str = "border",
+) -> dict[str, torch.Tensor]:
+    """The loss of a snippet over any scheme of frame pairs: training's and SOA's one loss.
+
+    * photometric = sum over pairs (a, j) of pair(a <- j, D_a, pose a->j)[0] +
+      pair(j <- a, D_j, pose j->a)[0] (summed, not averaged); geometry alike;
+    * smoothness = sum over the L frames f of edge_aware_smoothness(1 / D_f, img_f);
+    * total = w_photo photometric + w_smooth smoothness + w_geometry geometry.
+
+    Training pairs the middle frame with each neighbour, ``{(1, 0), (1, 2)}``
+    (:func:`snippet_loss`); SOA pairs frame 0 with every later one or each
+    frame with the next (:func:`orbsfm.adapt.soa.snippet_losses`).
+
+    Args:
+        imgs: (B, L, 3, H, W) RGB; depths: (B, L, 1, H, W) (> 0); K: (B, 3, 3).
+        pair_poses: {(a, j): (pose a -> j (B, 6), pose j -> a (B, 6))}, in summation order.
+        weights: (photo, smooth, geometry).
+
+    Returns:
+        dict of scalars: total, photometric, smoothness, geometry.
+    """
     opts = dict(use_ssim=use_ssim, auto_mask=auto_mask, self_mask=self_mask, padding_mode=padding_mode)
-    tgt_img, tgt_depth = imgs[:, 1], depths[:, 1]
     photo = imgs.new_zeros(())
     geo = imgs.new_zeros(())
-    for k, p_fwd, p_inv in ((0, fwd[0], inv[0]), (2, fwd[1], inv[1])):
-        ref_img, ref_depth = imgs[:, k], depths[:, k]
-        p1, g1 = pair_loss(tgt_img, ref_img, tgt_depth, ref_depth, p_fwd, K, **opts)
-        p2, g2 = pair_loss(ref_img, tgt_img, ref_depth, tgt_depth, p_inv, K, **opts)
+    for (a, j), (p_fwd, p_inv) in pair_poses.items():
+        p1, g1 = pair_loss(imgs[:, a], imgs[:, j], depths[:, a], depths[:, j], p_fwd, K, **opts)
+        p2, g2 = pair_loss(imgs[:, j], imgs[:, a], depths[:, j], depths[:, a], p_inv, K, **opts)
         photo = photo + p1 + p2
         geo = geo + g1 + g2
-    smooth = sum(edge_aware_smoothness(1.0 / depths[:, f], imgs[:, f]) for f in range(3))
+    smooth = sum(edge_aware_smoothness(1.0 / depths[:, f], imgs[:, f]) for f in range(imgs.shape[1]))
     w_photo, w_smooth, w_geo = weights
     total = w_photo * photo + w_smooth * smooth + w_geo * geo
     return {"total": total, "photometric": photo, "smoothness": smooth, "geometry": geo}
