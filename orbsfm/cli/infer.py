@@ -21,12 +21,7 @@ from orbsfm.infer.trajectory import Prediction, load_networks
 from orbsfm.io.atomic import atomic_path
 from orbsfm.io.poses import write_pose_file
 from orbsfm.io.store import open_prepared
-
-
-def _device(name: str | None):
-    import torch
-
-    return torch.device(name or ("cuda" if torch.cuda.is_available() else "cpu"))
+from orbsfm.tools.device import pick_device
 
 
 def _write_record(path: Path, pred: Prediction, attrs: dict, groups: dict[str, dict[str, np.ndarray]]) -> None:
@@ -58,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
         from orbsfm.adapt.soa import SoaOptions
 
         opt = options_from(args.options, "--options", SoaOptions.from_mapping)
-    device = _device(args.device)
+    device = pick_device(args.device)
     depth_net, pose_net, train_opt = load_networks(args.checkpoint, device)
     store = open_prepared(args.store)
     if train_opt.uses_orb and not args.orb:

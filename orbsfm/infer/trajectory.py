@@ -13,7 +13,7 @@ from orbsfm.core.trajectory import chain
 from orbsfm.data.snippets import SnippetDataset, normalize_rgb
 from orbsfm.errors import InvalidValueError
 from orbsfm.models.geometry import pose_vec2mat, to_homogeneous
-from orbsfm.orb.dense import densify
+from orbsfm.orb.dense import densify_batch
 
 
 @dataclass(frozen=True)
@@ -50,12 +50,8 @@ def batch_inputs(items: list[dict[str, Any]], device: torch.device | str, densif
     """Collate snippets; returns (rgb in [0, 1] (B, L, 3, H, W), normalised rgb, ORB (B, L, 33, H, W) or None, K)."""
     b = torch.utils.data.default_collate(items)
     rgb = b["rgb"].to(device)
-    bsz, length, _, h, w = rgb.shape
-    orb = None
-    if with_orb and "orb_xy" in b:
-        flat = lambda k: b[k].flatten(0, 1).to(device)
-        orb = densify(flat("orb_xy"), flat("orb_descriptors"), flat("orb_response"), flat("orb_count"),
-                      h, w, **(densify_options or {})).view(bsz, length, 33, h, w)
+    h, w = rgb.shape[-2:]
+    orb = densify_batch(b, device, h, w, **(densify_options or {})) if with_orb and "orb_xy" in b else None
     return rgb, normalize_rgb(rgb), orb, b["K"].to(device)
 
 

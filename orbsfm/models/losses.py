@@ -309,9 +309,11 @@ def frame_pairs_loss(
     opts = dict(use_ssim=use_ssim, auto_mask=auto_mask, self_mask=self_mask, padding_mode=padding_mode)
     photo = imgs.new_zeros(())
     geo = imgs.new_zeros(())
+    frames: dict[int, tuple[torch.Tensor, torch.Tensor]] = {}  # one view a frame: one gradient sum for its depth
     for (a, j), (p_fwd, p_inv) in pair_poses.items():
-        p1, g1 = pair_loss(imgs[:, a], imgs[:, j], depths[:, a], depths[:, j], p_fwd, K, **opts)
-        p2, g2 = pair_loss(imgs[:, j], imgs[:, a], depths[:, j], depths[:, a], p_inv, K, **opts)
+        (img_a, depth_a), (img_j, depth_j) = (frames.setdefault(f, (imgs[:, f], depths[:, f])) for f in (a, j))
+        p1, g1 = pair_loss(img_a, img_j, depth_a, depth_j, p_fwd, K, **opts)
+        p2, g2 = pair_loss(img_j, img_a, depth_j, depth_a, p_inv, K, **opts)
         photo = photo + p1 + p2
         geo = geo + g1 + g2
     smooth = sum(edge_aware_smoothness(1.0 / depths[:, f], imgs[:, f]) for f in range(imgs.shape[1]))

@@ -116,6 +116,25 @@ def densify(
     return out.view(b, CHANNELS, height, width)
 
 
+def densify_batch(batch: "dict[str, torch.Tensor]", device: "torch.device | str", height: int, width: int,
+                  **options) -> "torch.Tensor":
+    """Dense maps of a collated batch of snippets, on ``device``.
+
+    Args:
+        batch: ``orb_xy`` (B, L, K, 2), ``orb_descriptors`` (B, L, K, 32),
+            ``orb_response`` (B, L, K), ``orb_count`` (B, L), as
+            :class:`orbsfm.data.snippets.SnippetDataset` gives them collated.
+        options: :func:`densify`'s keyword options (flag_value, rounding, collisions).
+
+    Returns:
+        (B, L, 33, height, width).
+    """
+    b, length = batch["orb_count"].shape[:2]
+    flat = lambda key: batch[key].flatten(0, 1).to(device, non_blocking=True)
+    return densify(flat("orb_xy"), flat("orb_descriptors"), flat("orb_response"), flat("orb_count"),
+                   height, width, **options).view(b, length, CHANNELS, height, width)
+
+
 def flip_dense(orb: "torch.Tensor") -> "torch.Tensor":
     """Horizontal flip of (B, 33, H, W) maps, as the released code flips samples."""
     return orb.flip(-1)

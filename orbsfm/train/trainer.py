@@ -17,6 +17,7 @@ import csv
 import logging
 import math
 import time
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +25,8 @@ import torch
 
 from orbsfm.data.snippets import SnippetDataset, normalize_rgb
 from orbsfm.errors import OrbsfmError
-from orbsfm.orb.dense import densify
+from orbsfm.orb.dense import densify_batch
+from orbsfm.tools.device import pick_device
 from orbsfm.train.checkpoint import load_checkpoint, save_checkpoint
 from orbsfm.train.options import RunOptions
 from orbsfm.train.sampler import IterationBatchSampler
@@ -55,7 +57,7 @@ class Trainer:
         self.opt = options
         self.train_set, self.val_set = train_set, val_set
         self.out = Path(out_dir)
-        self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+        self.device = pick_device(device)
         torch.manual_seed(options.seed)
         depth_net, pose_net = build_networks(options, pretrained_path=options.pretrained)
         self.depth_net, self.pose_net = depth_net.to(self.device), pose_net.to(self.device)
@@ -73,14 +75,11 @@ class Trainer:
         normalised copy the networks see, ``orb`` (B, 3, 33, H, W) or None, ``K``.
         """
         rgb = batch["rgb"].to(self.device, non_blocking=True)
-        b, l, _, h, w = rgb.shape
+        b, _, _, h, w = rgb.shape
         K = batch["K"].to(self.device).clone()
         orb = None
         if self.opt.uses_orb:
-            flat = lambda key: batch[key].flatten(0, 1).to(self.device, non_blocking=True)
-            orb = densify(flat("orb_xy"), flat("orb_descriptors"), flat("orb_response"), flat("orb_count"),
-                          h, w, flag_value=self.opt.densify.flag_value, rounding=self.opt.densify.rounding,
-                          collisions=self.opt.densify.collisions).view(b, l, 33, h, w)
+            orb = densify_batch(batch, self.device, h, w, **asdict(self.opt.densify))
         if iteration is not None and self.opt.flip:
             g = torch.Generator().manual_seed(self.opt.seed * 7919 + iteration)
             flip = (torch.rand(b, generator=g) < 0.5).to(self.device)
