@@ -8,7 +8,7 @@ Renders the default's training drives and the three unseen routes once
 (variant, PoseNet, seed) from scratch with config/config.yaml's training
 defaults, ``--jobs`` single-threaded runs at a time, and scores the last
 weights on the unseen routes. A variant overrides defaults (``--variant cosine
-lr_schedule=cosine``); "default" is always run. Prints one JSON line a run,
+lr_schedule=cosine``); "default" is run too unless ``--no-default``. Prints one JSON line a run,
 then per variant and PoseNet the mean and worst ATE / guess over seeds and
 routes, how many routes beat the guess, and the worst turn error.
 """
@@ -48,12 +48,13 @@ def main() -> None:
     ap.add_argument("--variant", nargs="+", action="append", default=[], metavar="NAME KEY=VALUE",
                     help="a named set of overrides of the training defaults (values parsed as YAML)")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--no-default", action="store_true", help="run only the named variants")
     args = ap.parse_args()
 
     from orbsfm.tools.learning import build_stores
 
     config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
-    variants = {"default": {}}
+    variants = {} if args.no_default else {"default": {}}
     for name, *items in args.variant:
         variants[name] = {k: yaml.safe_load(v) for k, _, v in (item.partition("=") for item in items)}
     tmp = Path(tempfile.mkdtemp(prefix="orbsfm-seeds-"))

@@ -172,7 +172,7 @@ def test_synth_all_renders_what_a_config_describes(tmp_path):
 
 
 def test_rig_and_world_agree_on_the_camera_height():
-    from orbsfm.synth import world
+    from orbsfm.synth import scene as world
 
     assert rig.CAMERA_HEIGHT_M == world.CAMERA_HEIGHT_M
     drive = layouts.make_drive(11, 3)

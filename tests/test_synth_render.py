@@ -12,23 +12,26 @@ import numpy as np
 import pytest
 
 from orbsfm.synth import render as rn
-from orbsfm.synth import world as wd
+from orbsfm.synth.city import make_world
+from orbsfm.synth.rig import CAMERA_HEIGHT_M
+from orbsfm.synth.routes import make_route
+from orbsfm.synth.scene import Trajectory, World, camera_poses
 
 K = np.array([[721.5377, 0.0, 609.5593], [0.0, 721.5377, 172.854], [0.0, 0.0, 1.0]])
 W, H = 1242, 375
 
 
 @pytest.fixture(scope="module")
-def world0() -> wd.World:
-    return wd.make_world(0)
+def world0() -> World:
+    return make_world(0)
 
 
 @pytest.fixture(scope="module")
-def route0(world0: wd.World) -> wd.Trajectory:
-    return wd.make_route(world0, 0, 200)
+def route0(world0: World) -> Trajectory:
+    return make_route(world0, 0, 200)
 
 
-def _pose(x: float, z: float, yaw: float = 0.0, height: float = wd.CAMERA_HEIGHT_M) -> np.ndarray:
+def _pose(x: float, z: float, yaw: float = 0.0, height: float = CAMERA_HEIGHT_M) -> np.ndarray:
     c, s = math.cos(yaw), math.sin(yaw)
     t = np.eye(4)
     t[:3, :3] = [[c, 0, s], [0, 1, 0], [-s, 0, c]]
@@ -36,7 +39,7 @@ def _pose(x: float, z: float, yaw: float = 0.0, height: float = wd.CAMERA_HEIGHT
     return t
 
 
-def _with_boxes(world: wd.World, boxes: np.ndarray) -> wd.World:
+def _with_boxes(world: World, boxes: np.ndarray) -> World:
     n = len(boxes)
     return dataclasses.replace(
         world, boxes=np.asarray(boxes, np.float64).reshape(n, 6), kind=np.zeros(n, np.int8),
@@ -79,29 +82,29 @@ def warp_error(r0: rn.Render, r1: rn.Render, T0: np.ndarray, T1: np.ndarray,
 # ----------------------------------------------------------------- determinism
 
 
-def test_determinism(world0: wd.World) -> None:
-    tr = wd.make_route(world0, 3, 20)
-    T = wd.camera_poses(tr)[5]
+def test_determinism(world0: World) -> None:
+    tr = make_route(world0, 3, 20)
+    T = camera_poses(tr)[5]
     a = rn.render(world0, K, T, W, H)
-    b = rn.render(wd.make_world(0), K, T, W, H)
+    b = rn.render(make_world(0), K, T, W, H)
     assert np.array_equal(a.albedo, b.albedo)
     assert np.array_equal(a.depth, b.depth)
     assert np.array_equal(a.normal_class, b.normal_class)
-    tr2 = wd.make_route(world0, 3, 20)
+    tr2 = make_route(world0, 3, 20)
     assert np.array_equal(tr.position, tr2.position) and np.array_equal(tr.speed, tr2.speed)
-    w1 = wd.make_world(1)
+    w1 = make_world(1)
     c = rn.render(w1, K, T, W, H)
     assert not np.array_equal(a.albedo, c.albedo)
     assert np.mean(np.abs(a.albedo - c.albedo)) > 0.02
     assert len(w1.boxes) != len(world0.boxes) or not np.array_equal(w1.boxes, world0.boxes)
-    other = wd.make_route(world0, 4, 20)
+    other = make_route(world0, 4, 20)
     assert np.abs(other.position[0] - tr.position[0]).max() > 1.0
 
 
 # ------------------------------------------------------------------- depth
 
 
-def test_ground_depth_exact(world0: wd.World) -> None:
+def test_ground_depth_exact(world0: World) -> None:
     empty = _with_boxes(world0, np.zeros((0, 6)))
     h = 1.65
     r = rn.render(empty, K, _pose(3.0, 7.0, 0.4, h), W, H)
@@ -115,7 +118,7 @@ def test_ground_depth_exact(world0: wd.World) -> None:
     assert np.all(r.normal_class[v < K[1, 2] - 1.0] == rn.SKY)
 
 
-def test_box_face_depth_exact(world0: wd.World) -> None:
+def test_box_face_depth_exact(world0: World) -> None:
     # a wall ahead (-z face at z = 20) and a long wall on the left whose +x face
     # runs past the camera (crosses the near plane: exercised clipping)
     boxes = np.array([[-30.0, -12.0, 20.0, 30.0, 0.0, 25.0],
@@ -145,8 +148,8 @@ def test_box_face_depth_exact(world0: wd.World) -> None:
 # -------------------------------------------------------------------- warp
 
 
-def test_warp_straight_and_turn(world0: wd.World, route0: wd.Trajectory) -> None:
-    poses = wd.camera_poses(route0, wd.camera_mount(wd.CAMERA_HEIGHT_M))
+def test_warp_straight_and_turn(world0: World, route0: Trajectory) -> None:
+    poses = camera_poses(route0, camera_mount(CAMERA_HEIGHT_M))
     moving = np.flatnonzero((route0.speed[:-1] > 3.0) & (np.abs(route0.yaw_rate[:-1]) < 1e-6))
     turning = np.flatnonzero(np.abs(route0.yaw_rate[:-1]) > 0.3)
     assert len(moving) and len(turning)
@@ -165,8 +168,8 @@ def test_warp_straight_and_turn(world0: wd.World, route0: wd.Trajectory) -> None
 # --------------------------------------------------------------------- ORB
 
 
-def test_orb_keypoints(world0: wd.World, route0: wd.Trajectory) -> None:
-    poses = wd.camera_poses(route0)
+def test_orb_keypoints(world0: World, route0: Trajectory) -> None:
+    poses = camera_poses(route0)
     orb = cv2.ORB_create(nfeatures=1000, scaleFactor=2)
     for k in (0, 90, 170):
         gray = cv2.cvtColor(rn.shade(rn.render(world0, K, poses[k], W, H)), cv2.COLOR_RGB2GRAY)
@@ -189,7 +192,7 @@ def _longest_run(mask: np.ndarray) -> int:
     return best
 
 
-def test_route_properties(world0: wd.World, route0: wd.Trajectory) -> None:
+def test_route_properties(world0: World, route0: Trajectory) -> None:
     tr, fps = route0, 10.0
     n = len(tr.times)
     assert n == 200 and np.allclose(np.diff(tr.times), 1 / fps)
@@ -214,18 +217,18 @@ def test_route_properties(world0: wd.World, route0: wd.Trajectory) -> None:
     assert np.allclose(T[:, :3, 0], np.stack([np.cos(tr.yaw), 0 * tr.yaw, -np.sin(tr.yaw)], 1))
     assert np.allclose(np.linalg.det(T[:, :3, :3]), 1.0)
     # never inside a box: camera centres and the vehicle's footprint
-    cams = wd.camera_poses(tr)[:, :3, 3]
-    assert np.allclose(cams[:, 1], -wd.CAMERA_HEIGHT_M)
+    cams = camera_poses(tr)[:, :3, 3]
+    assert np.allclose(cams[:, 1], -CAMERA_HEIGHT_M)
     assert not world0.points_in_boxes(cams, margin=0.3).any()
     assert not world0.footprints_hit(tr.position, 1.0, 2.4, tr.yaw).any()
     # a long drive stays clear too
-    long = wd.make_route(world0, 7, 1500)
+    long = make_route(world0, 7, 1500)
     assert not world0.footprints_hit(long.position, 1.0, 2.4, long.yaw).any()
 
 
-def test_short_routes_move(world0: wd.World) -> None:
+def test_short_routes_move(world0: World) -> None:
     for seed in range(4):
-        tr = wd.make_route(world0, seed, 30)
+        tr = make_route(world0, seed, 30)
         step = np.linalg.norm(np.diff(tr.position, axis=0), axis=1)
         assert np.mean(tr.speed >= 3.0) > 0.8
         assert step.min() > 0.25 and step.max() < 1.3
@@ -235,8 +238,8 @@ def test_short_routes_move(world0: wd.World) -> None:
 # -------------------------------------------------------------- conditions
 
 
-def test_shade_conditions(world0: wd.World, route0: wd.Trajectory) -> None:
-    r = rn.render(world0, K, wd.camera_poses(route0)[10], W, H)
+def test_shade_conditions(world0: World, route0: Trajectory) -> None:
+    r = rn.render(world0, K, camera_poses(route0)[10], W, H)
     imgs = {c: rn.shade(r, c) for c in rn.CONDITIONS}
     for c, im in imgs.items():
         assert im.shape == (H, W, 3) and im.dtype == np.uint8
@@ -257,8 +260,8 @@ def test_shade_conditions(world0: wd.World, route0: wd.Trajectory) -> None:
 # -------------------------------------------------------------------- time
 
 
-def test_render_time(world0: wd.World, route0: wd.Trajectory) -> None:
-    poses = wd.camera_poses(route0)
+def test_render_time(world0: World, route0: Trajectory) -> None:
+    poses = camera_poses(route0)
     n_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:

@@ -82,7 +82,8 @@ class Drive:
 
 
 def make_drive(seed: int, frames: int, *, stops: bool = True) -> Drive:
-    from orbsfm.synth.world import make_route, make_world
+    from orbsfm.synth.city import make_world
+    from orbsfm.synth.routes import make_route
 
     world = make_world(seed)
     traj = make_route(world, seed, frames, fps=FPS, stops=stops)

@@ -1,4 +1,4 @@
-"""CPU ray casting of a :class:`~orbsfm.synth.world.World`: albedo, exact depth, lighting.
+"""CPU ray casting of a :class:`~orbsfm.synth.scene.World`: albedo, exact depth, lighting.
 
 Camera conventions: ``T_wc`` is a 4x4 camera-to-world pose (OpenCV/KITTI camera
 axes: x right, y down, z forward). Pixel (u, v) has integer coordinates at pixel
@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 
 from orbsfm.errors import InvalidValueError
-from orbsfm.synth.world import World
+from orbsfm.synth.scene import World
 
 CONDITIONS = ("clone", "fog", "morning", "overcast", "sunset")
 

@@ -1,0 +1,266 @@
+"""Vehicle routes through the synthetic city: lane-keeping paths with turns, speed profiles and stops."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from orbsfm.errors import InvalidValueError
+from orbsfm.synth.scene import STOP_SETBACK_M, Trajectory, World
+
+
+@dataclass(frozen=True)
+class _Curve:
+    """A 90-degree right turn in a local frame (start (0, 0), heading +z, ending heading +x):
+    clothoid (curvature 0 -> 1/r), circular arc, clothoid (1/r -> 0). Arrays are (n,)."""
+
+    s: np.ndarray
+    x: np.ndarray
+    z: np.ndarray
+    yaw: np.ndarray
+    kappa: np.ndarray
+    tangent: float  # distance from the start (and from the end) to the corner of the two lines
+
+    @property
+    def length(self) -> float:
+        return float(self.s[-1])
+
+
+def _turn_curve(radius: float, ramp: float, ds: float = 0.01) -> _Curve:
+    """Numerically integrated transition-curve turn; ``ramp`` = clothoid length (m)."""
+    ramp = min(ramp, 0.9 * radius * math.pi / 2)
+    total = radius * math.pi / 2 + ramp  # 2 ramps + arc of r * (pi/2 - ramp / r)
+    n = int(math.ceil(total / ds)) + 1
+    s = np.linspace(0.0, total, n)
+    kap = np.clip(s / ramp, 0.0, 1.0) * np.clip((total - s) / ramp, 0.0, 1.0) / radius
+    h = np.diff(s)
+    yaw = np.concatenate([[0.0], np.cumsum(0.5 * (kap[1:] + kap[:-1]) * h)])
+    scale = (math.pi / 2) / yaw[-1]
+    yaw *= scale
+    kap *= scale
+    sy, cy = np.sin(yaw), np.cos(yaw)
+    x = np.concatenate([[0.0], np.cumsum(0.5 * (sy[1:] + sy[:-1]) * h)])
+    z = np.concatenate([[0.0], np.cumsum(0.5 * (cy[1:] + cy[:-1]) * h)])
+    return _Curve(s=s, x=x, z=z, yaw=yaw, kappa=kap, tangent=float(0.5 * (z[-1] + x[-1])))
+
+
+@dataclass(frozen=True)
+class _Seg:
+    s0: float
+    length: float
+    x0: float
+    z0: float
+    yaw0: float
+    curve: _Curve | None = None  # None: straight
+    sign: float = 1.0  # +1 right turn, -1 left turn (mirrored curve)
+
+
+def _eval_path(segs: list[_Seg], s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """s: (N,) arc length -> x, z, yaw (unwrapped), kappa (signed, > 0 right), each (N,)."""
+    starts = np.array([g.s0 for g in segs])
+    idx = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, len(segs) - 1)
+    x = np.empty_like(s)
+    z = np.empty_like(s)
+    yaw = np.empty_like(s)
+    kap = np.zeros_like(s)
+    for k in np.unique(idx):
+        g = segs[int(k)]
+        m = idx == k
+        ds = s[m] - g.s0
+        fx, fz = math.sin(g.yaw0), math.cos(g.yaw0)  # forward
+        rx, rz = fz, -fx  # right
+        if g.curve is None:
+            x[m] = g.x0 + ds * fx
+            z[m] = g.z0 + ds * fz
+            yaw[m] = g.yaw0
+        else:
+            c = g.curve
+            dsc = np.clip(ds, 0.0, c.length)
+            lx = g.sign * np.interp(dsc, c.s, c.x)
+            lz = np.interp(dsc, c.s, c.z)
+            x[m] = g.x0 + lx * rx + lz * fx
+            z[m] = g.z0 + lx * rz + lz * fz
+            yaw[m] = g.yaw0 + g.sign * np.interp(dsc, c.s, c.yaw)
+            kap[m] = g.sign * np.interp(dsc, c.s, c.kappa)
+    return x, z, yaw, kap
+
+
+_DIRS = ((0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0))  # heading index -> (dx, dz): N, E, S, W
+
+
+def make_route(world: World, seed: int, n_frames: int, fps: float = 10.0, *,
+               stops: bool = True) -> Trajectory:
+    """A deterministic drive through ``world``'s streets in the right-hand lane.
+
+    Straight runs and 90-degree left and right turns at intersections (a clothoid
+    easing into a circular arc and out again, so the yaw rate is continuous). Cruise
+    speeds are drawn per stretch (6-12 m/s, sometimes 3.5-6), turns are taken at
+    <= 4.5 m/s; accelerations up to 2 m/s^2, braking up to 2.5 m/s^2, smoothed over
+    0.5 s so the acceleration is continuous. The first turns are one left and one
+    right (random order, each at the first intersection that allows it). With
+    ``stops`` and ``n_frames >= 60`` the vehicle halts before the stop line of the
+    first intersection (and of later ones with probability 0.3) with speed exactly 0
+    for >= 1.2 s; otherwise it never stops. Only the lane is driven, which the world
+    keeps free of boxes. Deterministic in (world.seed, seed, n_frames, fps, stops).
+    """
+    if n_frames < 1:
+        raise InvalidValueError("n_frames must be >= 1")
+    rng = np.random.default_rng(np.random.SeedSequence([int(world.seed), int(seed), 0xD21E]))
+    R, L = world.road_half_width, world.lane_offset
+    r_right, r_left = R - L + 3.0, R + L - 1.0
+    curve_r, curve_l = _turn_curve(r_right, 4.0), _turn_curve(r_left, 4.0)
+    duration = (n_frames - 1) / fps
+    with_stops = stops and n_frames >= 60
+    need_len = 12.5 * (duration + 2.0) + 80.0
+
+    i_lo, i_hi = world.street_i[0] + 1, world.street_i[1] - 1
+    j_lo, j_hi = world.street_j[0] + 1, world.street_j[1] - 1
+    if i_hi - i_lo < 1 or j_hi - j_lo < 1:
+        raise InvalidValueError("world too small for a route")
+
+    def inside(i: int, j: int) -> bool:
+        return i_lo <= i <= i_hi and j_lo <= j <= j_hi
+
+    # start: a node and a heading whose previous node is also inside
+    while True:
+        ni, nj = int(rng.integers(i_lo, i_hi + 1)), int(rng.integers(j_lo, j_hi + 1))
+        h = int(rng.integers(4))
+        if inside(ni - int(_DIRS[h][0]), nj - int(_DIRS[h][1])):
+            break
+    if with_stops:
+        d_stop = rng.uniform(5.0, 10.0) if n_frames < 300 else rng.uniform(10.0, 35.0)
+        D = d_stop + STOP_SETBACK_M
+    else:
+        D = rng.uniform(8.0, 30.0)
+
+    cx, cz = world.street_x(ni), world.street_z(nj)
+    yaw = h * math.pi / 2
+    dx, dz = _DIRS[h]
+    rx, rz = dz, -dx  # right vector
+    px_, pz_ = cx + L * rx - (R + D) * dx, cz + L * rz - (R + D) * dz  # start position
+    segs: list[_Seg] = []
+    s_cur = 0.0
+    stop_s: list[float] = []
+    cruise: list[tuple[float, float]] = []  # (s_from, cruise speed) breakpoints
+    turn_limits: list[tuple[float, float, float]] = []  # (s_from, s_to, v_max)
+
+    def pick_cruise(s_from: float) -> None:
+        v = rng.uniform(6.0, 12.0) if rng.random() < 0.85 else rng.uniform(3.5, 6.0)
+        cruise.append((s_from, float(v)))
+
+    pick_cruise(0.0)
+    pending: list[int] = [int(rng.choice([-1, 1]))]  # turn directions still owed: one L and one R first
+    pending.append(-pending[0])
+    k = 0
+    while True:
+        # current position (px_, pz_) lies on the incoming lane of node (ni, nj), heading h
+        cx, cz = world.street_x(ni), world.street_z(nj)
+        dx, dz = _DIRS[h]
+        along_pos = (px_ - cx) * dx + (pz_ - cz) * dz
+        if with_stops and (k == 0 or rng.random() < 0.3):
+            stop_s.append(s_cur + (-(R + STOP_SETBACK_M) - along_pos))
+        options = [t for t in (-1, 0, 1) if inside(ni + _DIRS[(h + t) % 4][0], nj + _DIRS[(h + t) % 4][1])]
+        owed = [t for t in pending if t in options]
+        if owed:
+            turn = owed[0]
+            pending.remove(turn)
+        else:
+            p = np.array([0.4 if t == 0 else 0.3 for t in options])
+            turn = int(rng.choice(options, p=p / p.sum()))
+        if turn != 0:
+            curve = curve_r if turn > 0 else curve_l
+            rx, rz = dz, -dx
+            qx = cx + L * rx - turn * L * dx  # corner of the incoming and outgoing lane lines
+            qz = cz + L * rz - turn * L * dz
+            tx, tz = qx - curve.tangent * dx, qz - curve.tangent * dz  # curve entry
+            ln = (tx - px_) * dx + (tz - pz_) * dz
+            if ln > 1e-9:
+                segs.append(_Seg(s_cur, ln, px_, pz_, yaw))
+                s_cur += ln
+            segs.append(_Seg(s_cur, curve.length, tx, tz, yaw, curve, float(turn)))
+            v_turn = min(4.5, math.sqrt(2.0 * (r_right if turn > 0 else r_left)))  # ~2 m/s^2 lateral
+            turn_limits.append((s_cur, s_cur + curve.length, v_turn))
+            s_cur += curve.length
+            h = (h + turn) % 4
+            yaw += turn * math.pi / 2
+            ndx, ndz = _DIRS[h]
+            px_, pz_ = qx + curve.tangent * ndx, qz + curve.tangent * ndz
+            pick_cruise(s_cur)
+        elif rng.random() < 0.5:
+            pick_cruise(s_cur + max(0.0, -along_pos))  # new cruise speed past the intersection
+        dxh, dzh = _DIRS[h]
+        ni, nj = ni + int(dxh), nj + int(dzh)
+        k += 1
+        if s_cur + abs((world.street_x(ni) - px_) * dxh + (world.street_z(nj) - pz_) * dzh) > need_len:
+            break
+    segs.append(_Seg(s_cur, need_len * 2.0 + 200.0, px_, pz_, yaw))
+
+    # speed limit profile over s: cruise plateaus, turn limits, backward braking pass
+    a_acc, a_dec = 2.0, 2.5
+    ds = 0.05
+    total = segs[-1].s0 + segs[-1].length
+    sg = np.arange(0.0, total, ds)
+    vmax = np.full(sg.shape, 12.0)
+    bp = np.array([c[0] for c in cruise])
+    vc = np.array([c[1] for c in cruise])
+    vmax = vc[np.clip(np.searchsorted(bp, sg, side="right") - 1, 0, len(vc) - 1)]
+    for (s0, s1, vt) in turn_limits:
+        vmax[(sg >= s0 - 1.0) & (sg <= s1 + 1.0)] = np.minimum(vmax[(sg >= s0 - 1.0) & (sg <= s1 + 1.0)], vt)
+    g = vmax ** 2 + 2.0 * a_dec * sg
+    vprof = np.sqrt(np.maximum(np.minimum.accumulate(g[::-1])[::-1] - 2.0 * a_dec * sg, 0.0))
+
+    # time simulation (sub-steps); stops are held for 1.7-2.6 s
+    sub = 10
+    hstep = 1.0 / (fps * sub)
+    half_win = int(round(0.25 / hstep))
+    n_steps = (n_frames - 1) * sub + 1 + 2 * half_win
+    v_raw = np.zeros(n_steps)
+    s_raw = np.zeros(n_steps)
+    s_pos, v = 0.0, float(vprof[0])
+    if stop_s:
+        v = min(v, math.sqrt(2.0 * a_dec * max(stop_s[0], 0.0)))
+    stop_i = 0
+    hold = 0.0
+    # the raw series starts half_win steps before t = 0 so the smoothing window is centred
+    for n in range(n_steps):
+        if hold > 0.0:
+            hold -= hstep
+            v = 0.0
+            if hold <= 0.0:
+                stop_i += 1
+        else:
+            lim = vprof[min(int(s_pos / ds), len(vprof) - 1)]
+            if stop_i < len(stop_s):
+                rem = stop_s[stop_i] - s_pos
+                lim = min(lim, math.sqrt(2.0 * a_dec * max(rem, 0.0)))
+                if rem < 0.005 or (rem < 0.05 and v < 0.05):
+                    s_pos = max(s_pos, stop_s[stop_i]) if rem < 0 else stop_s[stop_i]
+                    v = 0.0
+                    hold = float(rng.uniform(1.7, 2.6))
+                    v_raw[n], s_raw[n] = 0.0, s_pos
+                    continue
+            v = max(min(v + a_acc * hstep, lim), 0.0)
+            s_pos += v * hstep
+        v_raw[n], s_raw[n] = v, s_pos
+    # centred moving average (0.5 s): continuous acceleration; exact zeros survive
+    ker = np.ones(2 * half_win + 1) / (2 * half_win + 1)
+    v_s = np.convolve(v_raw, ker, mode="valid")
+    zero_win = np.convolve((v_raw > 0).astype(np.float64), np.ones(2 * half_win + 1), mode="valid") == 0
+    v_s[zero_win] = 0.0
+    v_s = np.maximum(v_s, 0.0)
+    # trapezoid integral from the simulated position at t = 0; increments are exactly
+    # 0.0 while stopped, so the position holds exactly
+    s_s = s_raw[half_win] + np.concatenate([[0.0], np.cumsum(0.5 * (v_s[1:] + v_s[:-1]) * hstep)])
+    s_f = s_s[::sub][:n_frames]
+    v_f = v_s[::sub][:n_frames]
+    x, z, yw, kap = _eval_path(segs, s_f)
+    yaw_w = np.angle(np.exp(1j * yw))
+    return Trajectory(
+        times=np.arange(n_frames, dtype=np.float64) / fps,
+        position=np.stack([x, z], axis=1),
+        yaw=yaw_w.astype(np.float64),
+        speed=v_f.astype(np.float64),
+        yaw_rate=(kap * v_f).astype(np.float64),
+    )
