@@ -81,29 +81,31 @@ def _cell_values(rng: np.random.Generator, n: int = 256) -> np.ndarray:
 # ------------------------------------------------------------------- textures
 
 
-def ground_texture(rng: np.random.Generator, px: float, pz: float, road_half: float,
-                    sidewalk: float) -> Texture:
-    """One grid period of ground, tile origin at an intersection centre.
+_M_ASPH, _M_WALK, _M_INNER, _M_PAINT = 0, 1, 2, 3  # ground materials
+_GROUND_TINTS = np.array([[0.98, 1.0, 1.04], [1.0, 0.98, 0.95], [1.0, 0.95, 0.8], [1.0, 1.0, 0.97]], np.float32)
 
-    Rows follow z, columns follow x: texel (r, c) is at ``(x, z) = (c, r) * texel``
-    relative to the intersection of street i = 0 and street j = 0. Built as one
-    luminance channel plus a material map, coloured at the end.
-    """
-    t = GROUND_TEXEL_M
-    nx, nz = int(round(px / t)), int(round(pz / t))
-    xa = np.arange(nx, dtype=np.float32) * t
-    za = np.arange(nz, dtype=np.float32) * t
-    sx = np.where(xa < px / 2, xa, xa - px).astype(np.float32)  # signed offset from N-S centre
-    sz = np.where(za < pz / 2, za, za - pz).astype(np.float32)
-    ax, az = np.abs(sx), np.abs(sz)
-    R = np.float32(road_half)
-    road_ns, road_ew = ax <= R, az <= R
-    road = road_ns[None, :] | road_ew[:, None]
-    beyond = np.minimum(ax[None, :], az[:, None]) - R  # distance past the nearer curb line
-    M_ASPH, M_WALK, M_INNER, M_PAINT = 0, 1, 2, 3
-    tints = np.array([[0.98, 1.0, 1.04], [1.0, 0.98, 0.95], [1.0, 0.95, 0.8], [1.0, 1.0, 0.97]], np.float32)
 
-    # asphalt: low + mid frequency noise, gravel grain and speckle
+class _GroundGrid:
+    """Texel coordinates of one grid period of ground, relative to an intersection centre."""
+
+    def __init__(self, px: float, pz: float, road_half: float) -> None:
+        self.t = t = GROUND_TEXEL_M
+        self.px, self.pz = px, pz
+        self.nx, self.nz = int(round(px / t)), int(round(pz / t))
+        xa = np.arange(self.nx, dtype=np.float32) * t
+        za = np.arange(self.nz, dtype=np.float32) * t
+        self.sx = np.where(xa < px / 2, xa, xa - px).astype(np.float32)  # signed offset from N-S centre
+        self.sz = np.where(za < pz / 2, za, za - pz).astype(np.float32)
+        self.ax, self.az = np.abs(self.sx), np.abs(self.sz)
+        self.road_half = road_half
+        self.curb = np.float32(road_half)  # road half width, as the texel coordinates' float32
+        self.road = (self.ax <= self.curb)[None, :] | (self.az <= self.curb)[:, None]
+        self.beyond = np.minimum(self.ax[None, :], self.az[:, None]) - self.curb  # distance past the nearer curb
+
+
+def _asphalt(rng: np.random.Generator, g: _GroundGrid) -> np.ndarray:
+    """(nz, nx) luminance of asphalt: noise, gravel grain and speckle, stains, sealed cracks, patches."""
+    nz, nx, t, px, pz = g.nz, g.nx, g.t, g.px, g.pz
     lum = 0.30 + 0.03 * _noise(rng, nz, nx, 160) + 0.035 * _noise(rng, nz, nx, 10)
     grain = rng.random((nz, nx), dtype=np.float32)  # uniform: cheaper, Gaussian after the blur
     lum += 0.38 * (cv2.GaussianBlur(_wrap_pad(grain, 3), (0, 0), 0.8)[3:-3, 3:-3] - 0.5)
@@ -130,6 +132,7 @@ def ground_texture(rng: np.random.Generator, px: float, pz: float, road_half: fl
                 cv2.polylines(cr, [q], False, 255, th, lineType=cv2.LINE_8)
     np.multiply(lum, 0.55, out=lum, where=cr > 0)
     del cr
+    road_half = g.road_half
     for _ in range(int(rng.integers(5, 10))):  # repair patches (darker rectangles)
         w_, h_ = rng.uniform(0.8, 3.0), rng.uniform(0.8, 4.0)
         if rng.random() < 0.5:
@@ -142,12 +145,17 @@ def ground_texture(rng: np.random.Generator, px: float, pz: float, road_half: fl
         r0, r1 = int(((cz - h_ / 2) % pz) / t), int(((cz + h_ / 2) % pz) / t)
         if c1 > c0 and r1 > r0:
             lum[r0:r1, c0:c1] = lum[r0:r1, c0:c1] * 0.8 + 0.02
+    return lum
 
-    # sidewalk slabs (0.75 m) with dark joints, curb band, gutter line; block interior
+
+def _sidewalks(rng: np.random.Generator, g: _GroundGrid, lum: np.ndarray, sidewalk: float) -> np.ndarray:
+    """Sidewalk slabs (0.75 m) with dark joints, curb band, gutter line and the block interior,
+    drawn into ``lum``; returns the (nz, nx) material map."""
+    nz, nx, t, sx, sz, road, beyond = g.nz, g.nx, g.t, g.sx, g.sz, g.road, g.beyond
     mat = np.zeros((nz, nx), np.uint8)
     side_mask = (~road) & (beyond <= sidewalk)
-    mat[side_mask] = M_WALK
-    mat[(~road) & ~side_mask] = M_INNER
+    mat[side_mask] = _M_WALK
+    mat[(~road) & ~side_mask] = _M_INNER
     slab = 0.75
     ix = np.floor(sx / slab).astype(np.int64) % 256
     iz = np.floor(sz / slab).astype(np.int64) % 256
@@ -159,39 +167,44 @@ def ground_texture(rng: np.random.Generator, px: float, pz: float, road_half: fl
     np.copyto(walk, np.float32(0.18), where=(~road) & (beyond <= 0.03))  # gutter shadow line
     np.copyto(lum, walk, where=side_mask)
     del walk, vals, joint, side_mask
-    np.copyto(lum, 0.24 + 0.05 * _noise(rng, nz, nx, 8), where=mat == M_INNER)
+    np.copyto(lum, 0.24 + 0.05 * _noise(rng, nz, nx, 8), where=mat == _M_INNER)
+    return mat
 
-    # paint
-    paint = np.zeros((nz, nx), dtype=bool)
-    lane = R - PARKING_LANE_M
+
+def _road_paint(g: _GroundGrid) -> np.ndarray:
+    """(nz, nx) bool: centre and edge lines, zebra crossings, stop lines."""
+    sx, sz, ax, az, curb = g.sx, g.sz, g.ax, g.az, g.curb
+    paint = np.zeros((g.nz, g.nx), dtype=bool)
+    lane = curb - PARKING_LANE_M
     for lateral_is_x in (True, False):
         # street along z (lateral x) or along x (lateral z); a = lateral, b = along
-        sa, aa, sb, ab, pb = (sx, ax, sz, az, pz) if lateral_is_x else (sz, az, sx, ax, px)
+        sa, aa, sb, ab, pb = (sx, ax, sz, az, g.pz) if lateral_is_x else (sz, az, sx, ax, g.px)
 
         def outer(ma: np.ndarray, mb: np.ndarray) -> np.ndarray:
             return (mb[:, None] & ma[None, :]) if lateral_is_x else (ma[:, None] & mb[None, :])
 
         dash = ((pb / 2 - ab) % 6.0) < 3.0
-        paint |= outer(aa <= 0.075, dash & (ab > R + 5.0))  # dashed centre line
-        paint |= outer(np.abs(aa - lane) <= 0.06, ab > R + STOP_LINE_M[1] + 0.2)  # solid edge lines
-        zebra = (ab >= R + CROSSWALK_M[0]) & (ab <= R + CROSSWALK_M[1])
-        paint |= outer((aa <= R - 0.3) & ((sa % 1.0) < 0.5), zebra)
+        paint |= outer(aa <= 0.075, dash & (ab > curb + 5.0))  # dashed centre line
+        paint |= outer(np.abs(aa - lane) <= 0.06, ab > curb + STOP_LINE_M[1] + 0.2)  # solid edge lines
+        zebra = (ab >= curb + CROSSWALK_M[0]) & (ab <= curb + CROSSWALK_M[1])
+        paint |= outer((aa <= curb - 0.3) & ((sa % 1.0) < 0.5), zebra)
         # stop lines across the right-hand lane of traffic approaching the intersection:
         # northbound (+z) keeps to +x and approaches from -z; eastbound (+x) keeps to -z
         # and approaches from -x; southbound / westbound mirror these.
         sgn = 1.0 if lateral_is_x else -1.0
-        near_side = (sb <= -(R + STOP_LINE_M[0])) & (sb >= -(R + STOP_LINE_M[1]))
-        far_side = (sb >= R + STOP_LINE_M[0]) & (sb <= R + STOP_LINE_M[1])
+        near_side = (sb <= -(curb + STOP_LINE_M[0])) & (sb >= -(curb + STOP_LINE_M[1]))
+        far_side = (sb >= curb + STOP_LINE_M[0]) & (sb <= curb + STOP_LINE_M[1])
         paint |= outer((sgn * sa >= 0.15) & (sgn * sa <= lane), near_side)
         paint |= outer((-sgn * sa >= 0.15) & (-sgn * sa <= lane), far_side)
-    np.copyto(lum, 0.80 + 0.06 * _noise(rng, nz, nx, 4), where=paint)
-    mat[paint] = M_PAINT
-    del paint
+    return paint
 
-    # manholes on the roads
+
+def _manholes(rng: np.random.Generator, g: _GroundGrid, lum: np.ndarray, mat: np.ndarray) -> None:
+    """A few manhole covers on the roads, drawn into ``lum`` and ``mat``."""
+    nz, nx, t, px, pz, curb = g.nz, g.nx, g.t, g.px, g.pz, g.curb
     for _ in range(int(rng.integers(4, 8))):
-        along = rng.uniform(R + 6.0, min(px, pz) / 2 - 1.5) * rng.choice([-1.0, 1.0])
-        lat = rng.uniform(-R + 1.0, R - 1.0)
+        along = rng.uniform(curb + 6.0, min(px, pz) / 2 - 1.5) * rng.choice([-1.0, 1.0])
+        lat = rng.uniform(-curb + 1.0, curb - 1.0)
         cx, cz = (lat, along) if rng.random() < 0.5 else (along, lat)
         rad = 0.35
         c0, r0 = int(round((cx % px) / t)), int(round((cz % pz) / t))
@@ -203,13 +216,30 @@ def ground_texture(rng: np.random.Generator, px: float, pz: float, road_half: fl
             grid = ((np.floor(xx / 0.06) + np.floor(yy / 0.06)) % 2).astype(np.float32)
             np.copyto(patch, 0.20 + 0.08 * grid, where=rr < rad)
             np.copyto(patch, np.float32(0.12), where=(rr >= rad) & (rr < rad + 0.05))
-            mat[r0 - k : r0 + k + 1, c0 - k : c0 + k + 1][rr < rad + 0.05] = M_ASPH
+            mat[r0 - k : r0 + k + 1, c0 - k : c0 + k + 1][rr < rad + 0.05] = _M_ASPH
 
-    lum *= 1.0 + 0.05 * _noise(rng, nz, nx, 320)
+
+def ground_texture(rng: np.random.Generator, px: float, pz: float, road_half: float,
+                   sidewalk: float) -> Texture:
+    """One grid period of ground, tile origin at an intersection centre.
+
+    Rows follow z, columns follow x: texel (r, c) is at ``(x, z) = (c, r) * texel``
+    relative to the intersection of street i = 0 and street j = 0. Built as one
+    luminance channel plus a material map, coloured at the end.
+    """
+    g = _GroundGrid(px, pz, road_half)
+    lum = _asphalt(rng, g)
+    mat = _sidewalks(rng, g, lum, sidewalk)
+    paint = _road_paint(g)
+    np.copyto(lum, 0.80 + 0.06 * _noise(rng, g.nz, g.nx, 4), where=paint)
+    mat[paint] = _M_PAINT
+    del paint
+    _manholes(rng, g, lum, mat)
+    lum *= 1.0 + 0.05 * _noise(rng, g.nz, g.nx, 320)
     lum *= 255.0
-    chans = [cv2.multiply(lum, tints[:, c][mat]) for c in range(3)]
+    chans = [cv2.multiply(lum, _GROUND_TINTS[:, c][mat]) for c in range(3)]
     u8 = cv2.merge([np.clip(ch + 0.5, 0, 255).astype(np.uint8) for ch in chans])
-    return Texture(levels=_pyramid(u8), texel_m=float(t))
+    return Texture(levels=_pyramid(u8), texel_m=float(g.t))
 
 
 _BRICK_COLOURS = [(0.55, 0.25, 0.18), (0.62, 0.36, 0.24), (0.70, 0.58, 0.40), (0.45, 0.22, 0.17),
