@@ -112,6 +112,8 @@ def adapt_sequence(depth_net: torch.nn.Module, pose_net: torch.nn.Module, snippe
     Returns:
         (vectors (N-1, 6) of the pairs (t, t+1), record).
     """
+    # One function on purpose: Algorithm 1's loop (passes, selection, restore) reads best
+    # as one piece beside the paper; the snippet loss and the bookkeeping are outside it.
     from tqdm import tqdm
 
     from orbsfm.infer.trajectory import batch_inputs

@@ -248,6 +248,8 @@ def evaluate(gt: np.ndarray, pred: np.ndarray, frames: np.ndarray | None = None,
         lengths: segment lengths in m (the devkit's 100..800; shorter ones for
             trajectories under 100 m, such as the synthetic default's).
     """
+    # One function on purpose: the protocol's steps in the order kitti-odom-eval runs them
+    # (align, ATE, segments, RPE), each a few lines over the same aligned arrays.
     lengths = tuple(float(v) for v in lengths)
     if not lengths or min(lengths) <= 0:
         raise InvalidValueError(f"segment lengths must be positive, got {lengths}")

@@ -58,6 +58,8 @@ def prepare_sequence(
         compression: codec of the frame chunks (``none``, ``lz4``, ``zstd``).
         selection: how ``keep`` was chosen, recorded in the store.
     """
+    # One function on purpose: read, resize, write and record provenance in one atomic
+    # folder; the steps share the writer and the progress bar.
     import cv2
     from tqdm import tqdm
 

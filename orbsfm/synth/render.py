@@ -207,6 +207,8 @@ def _remap_list(img: np.ndarray, mu: np.ndarray, mv: np.ndarray) -> np.ndarray:
 
 def _texture(world: World, K: np.ndarray, cam: np.ndarray, D: list[np.ndarray], depth: np.ndarray,
              face: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    # One function on purpose: a per-pixel sampling kernel over a dozen (H, W) arrays; split,
+    # each piece would take and return most of them.
     H, W = depth.shape
     f = math.sqrt(K[0, 0] * K[1, 1])
     fl = face.ravel()

@@ -118,6 +118,8 @@ def _start(rng: np.random.Generator, inside, i_range: tuple[int, int], j_range: 
 def _plan_route(world: World, rng: np.random.Generator, n_frames: int, with_stops: bool, need_len: float
                 ) -> _Plan:
     """Lay out the path: straights and turns from node to node until it is ``need_len`` long."""
+    # One function on purpose: the node loop carries position, heading and the plan from
+    # one intersection to the next; the random draws must stay in this order.
     road_half, lane = world.road_half_width, world.lane_offset
     r_right, r_left = road_half - lane + 3.0, road_half + lane - 1.0
     curve_r, curve_l = _turn_curve(r_right, 4.0), _turn_curve(r_left, 4.0)

@@ -267,6 +267,8 @@ def _masonry(height: np.ndarray, along: np.ndarray, cells: np.ndarray, base: np.
 
 def facade_texture(rng: np.random.Generator, wall: str) -> Texture:
     """A 24 m x 12.8 m facade tile (4 storeys of 3.2 m, 6-10 window bays)."""
+    # One function on purpose: one drawing pass over a single tile (walls, bays, windows,
+    # frames), each step painting into the same arrays in the random generator's order.
     H, W = _FACADE_TILE
     t = FACADE_TEXEL_M
     rows = np.arange(H, dtype=np.float32)
