@@ -54,7 +54,7 @@ def _cases(tmp):
         "export-poses": (["export-poses", "--store", MISSING, "--out", str(tmp / "e.txt")], MISSING),
         "constant-velocity": (["constant-velocity", "--store", MISSING, "--out", str(tmp / "c.txt")], MISSING),
         "check-config": (["check-config", MISSING], MISSING),
-        "table": (["table", "--spec", str(bad_json), "--out", str(tmp / "t.csv")], "--spec"),
+        "table": (["table", "--config", "{not json", "--table", "table1", "--out", str(tmp / "t.csv")], "--config"),
         "audit": (["audit", str(tmp / "t.csv")], "t.csv"),
         "import-checkpoint": (["import-checkpoint", "--pose", MISSING, "--disp", MISSING, "--out", str(tmp / "r")],
                               MISSING),

@@ -184,7 +184,9 @@ def _info(sub: argparse._SubParsersAction) -> None:
 
 def _tables(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("table", help="metric files -> results/tableN.csv, .md (paper layout) and .provenance.json")
-    p.add_argument("--spec", required=True, help="the table's cells as JSON (the workflow builds it from the config)")
+    p.add_argument("--config", required=True,
+                   help="the config's table sections as JSON (orbsfm.tables.spec.table_config; the workflow passes them)")
+    p.add_argument("--table", required=True, choices=["table1", "table2", "table3"])
     p.add_argument("--out", required=True, help="results/tableN.csv; the .md and .provenance.json go beside it")
     p.set_defaults(module="orbsfm.cli.tables")
     a = sub.add_parser("audit", help="re-hash a table's provenance chain; exit 1 naming the first changed artifact")

@@ -10,10 +10,18 @@ from pathlib import Path
 import yaml
 
 from orbsfm.cli.arguments import json_option
-from orbsfm.errors import InputError
+from orbsfm.errors import InputError, InvalidValueError
 from orbsfm.io.atomic import write_texts
 from orbsfm.tables.build import build_table, to_markdown
 from orbsfm.tables.provenance import audit, provenance_path, trace
+from orbsfm.tables.spec import table_specs
+
+
+def _table_config(values) -> dict:
+    keys = ("tables", "adaptation", "evaluation", "synthetic", "trained", "datasets")
+    if not isinstance(values, dict) or set(values) != set(keys):
+        raise InvalidValueError(f"--config must be orbsfm.tables.spec.table_config()'s mapping, keys {list(keys)}")
+    return values
 
 
 def run(args: argparse.Namespace) -> int:
@@ -21,15 +29,18 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _table(args: argparse.Namespace) -> int:
-    spec = json_option(args.spec, "--spec")
-    table = build_table(spec)
-    paper = yaml.safe_load(Path(spec["paper"]).read_text()) if spec.get("paper") else None
-    md = to_markdown(table, paper, bool(spec.get("synthetic")))
+    specs = table_specs(_table_config(json_option(args.config, "--config")))
+    if args.table not in specs:
+        raise InvalidValueError(f"--table: {args.table!r} has no cells under this --config "
+                                f"(tables with cells: {sorted(specs) or 'none'})")
+    spec = specs[args.table]
+    graph = trace(spec)  # one walk of the chain: the provenance file and the rows' seed and code version
+    table = build_table(spec, graph)
+    paper = yaml.safe_load(Path(spec.paper).read_text()) if spec.paper else None
+    md = to_markdown(table, paper, spec.synthetic)
     out = Path(args.out)
     md_path = out.with_suffix(".md")
-    csv_text = table.to_csv()
-    write_texts({out: csv_text, md_path: md + "\n"})
-    graph = trace(spec)
+    write_texts({out: table.to_csv(), md_path: md + "\n"})
     write_texts({provenance_path(out): json.dumps(graph.to_dict({"csv": str(out), "md": str(md_path)}), indent=1) + "\n"})
     print(md)
     return 0

@@ -1,9 +1,9 @@
 """Tables I-III: tidy CSV rows from metric files, a Markdown table in the paper's layout.
 
-A table is described by a spec (built by the workflow from the config): its
-name and a list of cells, each one method (or SOA variant) on one sequence,
-naming the metric file and the prediction and ground truth it came from.
-The three tables differ only in which fields name a row and a column:
+A table is described by a :class:`orbsfm.tables.spec.TableSpec` (made from
+the config): its name and cells, each one method (or SOA variant) on one
+sequence, naming the metric file and the prediction and ground truth it came
+from. The tables differ only in their :class:`~orbsfm.tables.spec.Layout`:
 
     table1  row (method,)                         column (sequence,)
     table2  row (iterations, selective, frames)   column (sequence,)
@@ -18,22 +18,19 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
-import yaml
 
-from orbsfm.errors import InputError, InvalidValueError
+from orbsfm.errors import InputError
+from orbsfm.tables.spec import LAYOUTS, Layout, TableSpec
+
+if TYPE_CHECKING:
+    from orbsfm.tables.provenance import ProvenanceGraph
 
 METRICS = ("ate_m", "t_err_pct", "r_err_deg_per_100m")
 METRIC_NAMES = {"ate_m": "ATE (m)", "t_err_pct": "Trans. err. (%)", "r_err_deg_per_100m": "Rot. err. (deg/100m)"}
 TURNS = ("turn_deg", "turn_gt_deg")  # total turn of the prediction and of the ground truth, degrees (+ = right)
-LAYOUT = {
-    "table1": (("method",), ("sequence",)),
-    "table2": (("iterations", "selective", "frames"), ("sequence",)),
-    "table3": (("method",), ("scene", "condition")),
-}
 PROTOCOL = ("run", "adapt_id", "align", "precision", "segment_lengths_m", "frames_evaluated", "seed", "code_version")
-CONDITION_LETTERS = {"kitti": "K", "clone": "C", "fog": "F", "morning": "M"}
 REFERENCE_METHODS = {"constant velocity"}  # shown, never bold: the guess every method must beat
 
 
@@ -58,6 +55,10 @@ class Table:
         for r in self.rows:
             w.writerow({k: _csv_value(r.get(k)) for k in self.columns})
         return buf.getvalue()
+
+    @property
+    def layout(self) -> Layout:
+        return LAYOUTS[self.name]
 
     def cell(self, row: tuple, col: tuple, metric: str) -> float | None:
         for r in self.rows:
@@ -91,34 +92,19 @@ def _read_json(path: str) -> dict[str, Any]:
         raise InputError(path, f"not JSON: {e}") from None
 
 
-def _model_facts(cell: Mapping[str, Any]) -> dict[str, Any]:
-    """Seed (training config) and code version (the prediction's record) of a trained run's cell."""
-    facts: dict[str, Any] = {"seed": None, "code_version": None}
-    if cell.get("kind", "model") != "model":
-        return facts
-    config = None  # the training config beside the checkpoint the record names
-    record = Path(cell["prediction"]).with_suffix(".h5")
-    if record.is_file():
-        import h5py
+def build_table(spec: TableSpec | Mapping[str, Any], graph: ProvenanceGraph | None = None) -> Table:
+    """Read every cell's metric file into the table's rows.
 
-        with h5py.File(record, "r") as f:
-            ckpt = f.attrs.get("checkpoint")
-            prov = json.loads(f.attrs.get("provenance", "{}"))
-        facts["code_version"] = prov.get("git_commit")
-        config = Path(str(ckpt)).parent / "config.yaml" if ckpt is not None else None
-    if config is not None and config.is_file():
-        facts["seed"] = (yaml.safe_load(config.read_text()).get("options") or {}).get("seed")
-    return facts
-
-
-def build_table(spec: Mapping[str, Any]) -> Table:
-    """Read every cell's metric file into the table's rows."""
-    name = spec["table"]
-    if name not in LAYOUT:
-        raise InvalidValueError(f"unknown table {name!r}; expected one of {sorted(LAYOUT)}")
-    row_keys, col_keys = LAYOUT[name]
+    Args:
+        spec: the table (or its JSON form).
+        graph: the cells' provenance (:func:`orbsfm.tables.provenance.trace`): the seed and code
+            version of each trained run's row are read from it, the one walk of the chain
+            serving both. Without it those columns stay empty.
+    """
+    spec = spec if isinstance(spec, TableSpec) else TableSpec.from_mapping(spec)
+    row_keys, col_keys = spec.layout.rows, spec.layout.cols
     rows = []
-    for cell in spec["cells"]:
+    for cell in spec.cells:
         m = _read_json(cell["metrics"])
         missing = [k for k in (*METRICS, *TURNS) if k not in m]
         if missing:
@@ -126,12 +112,13 @@ def build_table(spec: Mapping[str, Any]) -> Table:
                                               "(not written by orbsfm evaluate, or by an older one: re-run it)")
         row = {k: cell[k] for k in (*row_keys, *col_keys)}
         row.update({k: m[k] for k in (*METRICS, *TURNS)})
+        facts = graph.facts(cell["metrics"]) if graph is not None and cell.get("kind", "model") == "model" else {}
         row.update(run=cell.get("run"), adapt_id=cell.get("adapt_id"), align=m.get("align"),
                    precision=m.get("precision"), frames_evaluated=m.get("frames"),
                    segment_lengths_m=" ".join(f"{v:g}" for v in m.get("segment_lengths_m", [])) or None,
-                   **_model_facts(cell))
+                   seed=facts.get("seed"), code_version=facts.get("code_version"))
         rows.append(row)
-    return Table(name, rows, row_keys, col_keys, dict(spec.get("protocol", {})))
+    return Table(spec.name, rows, row_keys, col_keys, dict(spec.protocol))
 
 
 # ---- the paper's values
@@ -139,10 +126,7 @@ def paper_table(name: str, paper: Mapping[str, Any]) -> dict[tuple, dict[tuple, 
     """{row id: {column id: {metric: value}}} of the paper's table (config/paper_tables.yaml)."""
     out: dict[tuple, dict[tuple, dict[str, float]]] = {}
     for entry in paper.get(name, []):
-        if name == "table2":
-            rid: tuple = (entry["iterations"], entry["selective"], entry["frames"])
-        else:
-            rid = (entry["method"],)
+        rid = tuple(entry[k] for k in LAYOUTS[name].rows)
         cols = out.setdefault(rid, {})
         for metric in METRICS:
             for key, v in entry[metric].items():
@@ -175,23 +159,12 @@ def _fmt(v: float | None, digits: int = 3) -> str:
     return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
 
 
-def _col_header(name: str, col: tuple) -> str:
-    if name == "table3":
-        return f"{col[0]} {CONDITION_LETTERS.get(col[1], col[1])}"
-    return str(col[0])
-
-
-def _row_header(name: str, row: tuple) -> list[str]:
-    if name == "table2":
-        return [str(row[0]), "yes" if row[1] else "no", str(row[2])]
-    return [str(row[0])]
-
-
 def _grid(name: str, row_ids: Sequence[tuple], col_ids: Sequence[tuple], value, bold: bool, digits: int = 3,
           metrics: Mapping[str, str] = METRIC_NAMES) -> str:
     """One line per row and metric (``metrics``: key -> label), one column per column id."""
-    heads = ["Iterations", "Selective", "Frames"] if name == "table2" else ["Method"]
-    lines = ["| " + " | ".join([*heads, "Metric", *(_col_header(name, c) for c in col_ids)]) + " |",
+    layout = LAYOUTS[name]
+    heads = list(layout.row_heads)
+    lines = ["| " + " | ".join([*heads, "Metric", *(layout.col_header(c) for c in col_ids)]) + " |",
              "|" + "---|" * (len(heads) + 1 + len(col_ids))]
     best: dict[tuple, float] = {}
     if bold:
@@ -210,13 +183,9 @@ def _grid(name: str, row_ids: Sequence[tuple], col_ids: Sequence[tuple], value, 
                 if bold and r[0] not in REFERENCE_METHODS and v is not None and best.get((metric, c)) == v:
                     text = f"**{text}**"
                 cells.append(text)
-            head = _row_header(name, r) if i == 0 else [""] * len(heads)
+            head = layout.row_header(r) if i == 0 else [""] * len(heads)
             lines.append("| " + " | ".join([*head, metrics[metric], *cells]) + " |")
     return "\n".join(lines)
-
-
-TITLES = {"table1": "Table I: KITTI odometry", "table2": "Table II: SOA ablation",
-          "table3": "Table III: generalisation to vKITTI2"}
 
 
 def _turn_text(table: Table, row: tuple, col: tuple) -> str:
@@ -235,7 +204,7 @@ def _difference(table: Table, ptab: Mapping[tuple, Mapping[tuple, Mapping[str, f
                 paper: Mapping[str, Any]) -> list[str]:
     """The section "Ours minus the paper's": each of our rows less its counterpart in the paper's table."""
     name, rows, cols = table.name, table.row_ids, table.col_ids
-    if name == "table2":
+    if not table.layout.by_method:  # rows are SOA settings: the paper's row of the same setting
         pairs = [(r, r) for r in rows if r in ptab]
     else:
         names = paper_counterparts(name, paper)
@@ -250,7 +219,7 @@ def _difference(table: Table, ptab: Mapping[tuple, Mapping[tuple, Mapping[str, f
             return "n/a"
         return f"{ours - theirs:+.2f}"
 
-    label = "" if name == "table2" else " (ours -> the paper's row: " + ", ".join(
+    label = "" if not table.layout.by_method else " (ours -> the paper's row: " + ", ".join(
         f"{r[0]} -> {p[0]}" for r, p in pairs) + ")"
     return ["## Ours minus the paper's" + label, "", _grid(name, [r for r, _ in pairs], common, diff, bold=False), ""]
 
@@ -261,7 +230,7 @@ def to_markdown(table: Table, paper: Mapping[str, Any] | None, synthetic: bool) 
     name = table.name
     rows, cols = table.row_ids, table.col_ids
     proto = table.rows[0] if table.rows else {}
-    out = [f"# {TITLES[name]} (orbsfm)", "",
+    out = [f"# {table.layout.title} (orbsfm)", "",
            f"Protocol: alignment {proto.get('align')}, {proto.get('precision')} precision, "
            f"segments of {proto.get('segment_lengths_m')} m; "
            "ATE in m, Trans. err. in %, Rot. err. in deg/100m; best of each column in bold "

@@ -136,7 +136,8 @@ class ProvenanceGraph:
         if attrs.get("orb"):
             made_from.append(self.orb_store(attrs["orb"]))
         adapted = Path(path).with_suffix(".pt")
-        info: dict[str, Any] = {"adapt_id": attrs.get("adapt_id", "none")}
+        info: dict[str, Any] = {"adapt_id": attrs.get("adapt_id", "none"),
+                                "code_version": json.loads(attrs.get("provenance") or "{}").get("git_commit")}
         if attrs.get("soa_options"):
             info["soa_options"] = json.loads(attrs["soa_options"])
         if adapted.is_file():
@@ -155,6 +156,23 @@ class ProvenanceGraph:
 
     def metrics(self, path: str | Path, prediction: str, ground_truth: str) -> str:
         return self._add(path, "metrics", [prediction, ground_truth])
+
+    def facts(self, metrics: str | Path) -> dict[str, Any]:
+        """Seed (of the training config) and code version (of the prediction's record) behind a metric file."""
+        out: dict[str, Any] = {"seed": None, "code_version": None}
+        todo, seen = [str(metrics)], set()
+        while todo:  # breadth-first down the chain: the first prediction and training config met
+            key = todo.pop(0)
+            if key in seen or key not in self.artifacts:
+                continue
+            seen.add(key)
+            art = self.artifacts[key]
+            if art.kind == "prediction" and out["code_version"] is None:
+                out["code_version"] = art.info.get("code_version")
+            if art.kind == "training_config" and out["seed"] is None:
+                out["seed"] = art.info.get("seed")
+            todo += art.inputs
+        return out
 
     def add_row(self, row: Mapping[str, Any], root: str) -> None:
         self.rows.append({"row": dict(row), "root": root})
@@ -270,10 +288,10 @@ def provenance_path(table_csv: str | Path) -> Path:
     return p.with_name(p.name.removesuffix(".csv") + ".provenance.json")
 
 
-def trace(spec: dict) -> ProvenanceGraph:
-    """The provenance graph of every cell of a table spec."""
+def trace(spec) -> ProvenanceGraph:
+    """The provenance graph of every cell of a table (:class:`orbsfm.tables.spec.TableSpec`)."""
     graph = ProvenanceGraph()
-    for cell in spec["cells"]:
+    for cell in spec.cells:
         kind = cell.get("kind", "model")
         if kind == "model":
             pred = graph.prediction(cell["prediction"])

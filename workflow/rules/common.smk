@@ -17,6 +17,7 @@ os.environ["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), os.envir
 
 from orbsfm.config import validate_config
 from orbsfm.evaluate.protocol import protocol as evaluation_protocol
+from orbsfm.tables.spec import ground_truth_path, slug, soa_settings, table_config, table_specs
 from orbsfm.orb.params import OrbParams, orb_id
 from orbsfm.tools.sources import stage_sources
 
@@ -116,35 +117,10 @@ SETTINGS = config.get("adaptation", {})
 TABLES = config.get("tables", {})
 
 
-def soa_id(options):
-    from orbsfm.adapt.options import SoaOptions
-
-    return SoaOptions.from_mapping(options).adapt_id
-
-
-def table2_variants():
-    """[(options mapping, SoaOptions)] of Table II: the base setting updated by each variant."""
-    from orbsfm.adapt.options import SoaOptions
-
-    t2 = TABLES.get("table2")
-    if not t2:
-        return []
-    out = []
-    for v in t2["variants"]:
-        merged = {**SETTINGS[t2["base"]], **v}
-        out.append((merged, SoaOptions.from_mapping(merged)))
-    return out
-
-
-def soa_settings():
-    """{adapt_id: options mapping} of the named SOA settings and Table II's variants."""
-    out = {soa_id(v): v for v in SETTINGS.values()}
-    out.update({o.adapt_id: m for m, o in table2_variants()})
-    return out
-
-
-ADAPT = soa_settings()
-ADAPT_OF = {name: soa_id(v) for name, v in SETTINGS.items()}  # setting name -> adapt_id
+# the tables' model (orbsfm.tables.spec): cells, the SOA settings they name, every file they read
+TABLE_CONFIG = table_config(config)
+TABLE_SPECS = table_specs(TABLE_CONFIG)
+ADAPT = soa_settings(TABLE_CONFIG)  # adapt_id -> SOA options mapping (named settings and Table II's variants)
 
 
 @lru_cache(maxsize=None)
@@ -163,85 +139,13 @@ def test_orb_arg(w, input):
     return f"--orb {input.orb}" if input.orb else ""
 
 
-def ground_truth_path(dataset, sequence):
-    """The odometry download's poses/NN.txt (what the paper's evaluator reads), else a store's poses."""
-    if dataset == "kitti_odometry":
-        return f"{ODO['root']}/poses/{sequence}.txt"
-    return f"groundtruth/{dataset}/{sequence}.txt"
-
-
 def ground_truth_file(w):
-    return ground_truth_path(w.dataset, w.sequence)
-
-
-# ---- tables: one cell = one method (or SOA variant) on one sequence
-def slug(label):
-    import re
-
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", label)
-
-
-def model_cell(run, adapt_id, dataset, sequence, **keys):
-    return dict(kind="model", run=run, adapt_id=adapt_id, dataset=dataset, sequence=sequence,
-                metrics=f"metrics/{run}/{adapt_id}/{dataset}/{sequence}.json",
-                prediction=f"predictions/{run}/{adapt_id}/{dataset}/{sequence}.txt",
-                ground_truth=ground_truth_path(dataset, sequence), store=f"prepared/{dataset}/{sequence}.zarr", **keys)
-
-
-def method_cells(methods, sequences, with_guess, **keys_of):
-    """Cells of `run/adaptation` methods (and the constant-velocity guess) on (dataset, sequence, keys)."""
-    from orbsfm.tables.build import method_label
-
-    cells = []
-    for m in methods:
-        run, adaptation = m.split("/")
-        adapt_id = "none" if adaptation == "none" else ADAPT_OF[adaptation]
-        for dataset, seq, keys in sequences:
-            cells.append(model_cell(run, adapt_id, dataset, seq, method=method_label(run, adaptation),
-                                    adaptation=adaptation, **keys))
-    if with_guess:
-        for dataset, seq, keys in sequences:
-            cells.append(model_cell("constant_velocity", "none", dataset, seq, method="constant velocity", **keys)
-                         | {"kind": "constant_velocity", "run": None, "adapt_id": None})
-    return cells
-
-
-@lru_cache(maxsize=None)
-def _table_cells(name):
-    t = TABLES.get(name)
-    if not t or "training" not in config:
-        return []
-    if name == "table1":
-        seqs = [("kitti_odometry", s, {}) for s in (ODO["sequences"] if ODO else [])]
-        cells = method_cells(t["methods"], seqs, t.get("constant_velocity", False))
-        for label, folder in t.get("external", {}).items():
-            for dataset, s, keys in seqs:
-                cells.append(dict(kind="external", method=label, run=None, adapt_id=None, dataset=dataset,
-                                  sequence=s, metrics=f"metrics/external/{slug(label)}/{dataset}/{s}.json",
-                                  prediction=f"{folder}/{s}.txt", ground_truth=ground_truth_path(dataset, s),
-                                  store=f"prepared/{dataset}/{s}.zarr"))
-        return cells
-    if name == "table2":
-        return [model_cell(t["run"], o.adapt_id, "kitti_odometry", s, iterations=o.iterations,
-                           selective=o.selective, frames=o.snippet_length)
-                for _, o in table2_variants() for s in t["sequences"]]
-    seqs = [("vkitti2", f"Scene{sc}_{c}", {"scene": sc, "condition": c})
-            for sc in (VK2["scenes"] if VK2 else []) for c in VK2["conditions"]]
-    for sc, where in t.get("kitti", {}).items():
-        dataset, seq = where.split("/")
-        seqs.append((dataset, seq, {"scene": sc, "condition": "kitti"}))
-    return method_cells(t["methods"], seqs, t.get("constant_velocity", False))
+    return ground_truth_path(TABLE_CONFIG, w.dataset, w.sequence)
 
 
 def table_cells(name):
-    """The cells of a configured table (dicts; copies, the cache stays untouched)."""
-    return [dict(c) for c in _table_cells(name)]
-
-
-def table_spec(name):
-    return {"table": name, "cells": table_cells(name), "paper": TABLES.get("paper"),
-            "synthetic": SYN is not None,
-            "protocol": dict(EVAL)}
+    """The cells of a configured table (copies: the specification stays untouched)."""
+    return [dict(c) for c in TABLE_SPECS[name].cells] if name in TABLE_SPECS else []
 
 
 def table_targets():

@@ -9,11 +9,12 @@ rule table:
         md="results/{table}.md",
         provenance="results/{table}.provenance.json",
     input:
-        metrics=lambda w: [c["metrics"] for c in table_cells(w.table)],
-        paper=TABLES.get("paper", []),
+        # every file a number depends on: metrics, predictions, records, adapted weights,
+        # checkpoints and their training config, ground truth, stores, the paper's values
+        cells=lambda w: TABLE_SPECS[w.table].inputs(),
         src=sources("orbsfm.cli.tables"),
     params:
-        spec=lambda w: json.dumps(table_spec(w.table), sort_keys=True),
+        config=json.dumps(TABLE_CONFIG, sort_keys=True),
     wildcard_constraints:
         table="table1|table2|table3",
     threads: threads_of("table")
@@ -24,4 +25,4 @@ rule table:
     conda:
         ENV
     shell:
-        "orbsfm table --spec {params.spec:q} --out {output.csv} > {log} 2>&1"
+        "orbsfm table --config {params.config:q} --table {wildcards.table} --out {output.csv} > {log} 2>&1"
