@@ -12,6 +12,14 @@ from typing import Any, Mapping
 
 from orbsfm.errors import ConfigError
 
+# the networks of the authors' released checkpoints, the default of an `imported:` run
+RELEASED_NETWORKS = {"posenet": "attention", "depth_encoder": 50}
+
+
+def imported_networks(entry: Mapping[str, Any]) -> dict[str, Any]:
+    """PoseNet and DepthNet encoder of an ``imported:`` entry, the released ones by default."""
+    return {k: entry.get(k, v) for k, v in RELEASED_NETWORKS.items()}
+
 SCHEMA_PATH = Path(__file__).resolve().parent.parent / "workflow" / "schemas" / "config.schema.yaml"
 
 # Keys whose value names a folder or file that must exist before the run.
@@ -107,7 +115,7 @@ def _cross_references(config: Mapping[str, Any]) -> list[str]:
     """Names the tables and figures use must exist: runs, adaptation settings, sequences."""
     imported = _get(config, ("imported",)) or {}
     runs = {**(_get(config, ("training", "runs")) or {}),
-            **{k: {"posenet": v.get("posenet", "attention")} for k, v in imported.items()}}
+            **{k: {"posenet": imported_networks(v)["posenet"]} for k, v in imported.items()}}
     defaults = _get(config, ("training", "defaults")) or {}
     settings = _get(config, ("adaptation",)) or {}
     problems = []

@@ -9,6 +9,7 @@ import logging
 import sys
 from typing import Sequence
 
+from orbsfm.config import RELEASED_NETWORKS
 from orbsfm.evaluate.protocol import ALIGNMENTS, DEVKIT_LENGTHS_M, PAPER_ALIGNMENT, PRECISIONS
 
 
@@ -199,8 +200,8 @@ def _released(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("import-checkpoint", help="the authors' released PoseNet + DispNet weights -> models/{run}/")
     p.add_argument("--pose", required=True, help="released exp_pose_*.pth.tar")
     p.add_argument("--disp", required=True, help="released dispnet_*.pth.tar")
-    p.add_argument("--posenet", choices=["baseline", "concat", "attention"], default="attention")
-    p.add_argument("--depth-encoder", type=int, choices=[18, 50], default=50)
+    p.add_argument("--posenet", choices=["baseline", "concat", "attention"], default=RELEASED_NETWORKS["posenet"])
+    p.add_argument("--depth-encoder", type=int, choices=[18, 50], default=RELEASED_NETWORKS["depth_encoder"])
     p.add_argument("--out", required=True, help="models/{run}: checkpoint_best.pt, checkpoint_latest.pt, config.yaml")
     p.set_defaults(module="orbsfm.cli.released")
 

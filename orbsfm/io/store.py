@@ -105,20 +105,27 @@ class PreparedSequence:
         return int(self.rgb.shape[2]), int(self.rgb.shape[1])
 
 
-def open_prepared(path: str | Path) -> PreparedSequence:
-    """Open a prepared store; refuse one that is missing or was never completed."""
+def open_complete_group(path: Path, what: str):
+    """(zarr group, attrs) of a finished store; a missing, unreadable or unfinished one raises
+    :class:`InputError` naming ``path`` (``what``: "prepared store", "ORB store")."""
     import zarr
 
-    path = Path(path)
     if not path.is_dir():
-        raise InputError(path, "prepared store does not exist")
+        raise InputError(path, f"{what} does not exist")
     try:
         g = zarr.open_group(str(path), mode="r")
+        attrs = dict(g.attrs)
     except Exception as e:  # zarr raises several types for a broken store
-        raise InputError(path, f"not a zarr store ({e})") from None
-    attrs = dict(g.attrs)
+        raise InputError(path, f"not a readable zarr store ({type(e).__name__}: {e})") from None
     if not attrs.get("complete"):
-        raise InputError(path, "prepared store is incomplete (its writer did not finish)")
+        raise InputError(path, f"{what} is incomplete (its writer did not finish)")
+    return g, attrs
+
+
+def open_prepared(path: str | Path) -> PreparedSequence:
+    """Open a prepared store; refuse one that is missing or was never completed."""
+    path = Path(path)
+    g, attrs = open_complete_group(path, "prepared store")
     return PreparedSequence(
         path=path,
         rgb=g["rgb"],

@@ -8,6 +8,7 @@ a target -> reference vector maps target-camera points into the reference camera
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import torch
 from torch import nn
@@ -237,11 +238,7 @@ def snippet_loss(
     K: torch.Tensor,
     poses_inv=None,
     weights: tuple[float, float, float] = (PHOTO_WEIGHT, SMOOTH_WEIGHT, GEOMETRY_WEIGHT),
-    *,
-    use_ssim: bool = True,
-    auto_mask: bool = True,
-    self_mask: bool = True,
-    padding_mode: str = "border",
+    **options: Any,
 ) -> dict[str, torch.Tensor]:
     """Loss of one 3-frame snippet, SC-SfMLearner's train step at one scale.
 
@@ -261,6 +258,7 @@ def snippet_loss(
         K: (B, 3, 3).
         poses_inv: ref -> target vectors in the same layout (unless ``poses`` is a dict).
         weights: (photo, smooth, geometry), default (1.0, 0.1, 0.5).
+        options: :func:`frame_pairs_loss`'s keywords (use_ssim, auto_mask, self_mask, padding_mode).
 
     Returns:
         dict of scalars: total, photometric, smoothness, geometry.
@@ -272,7 +270,7 @@ def snippet_loss(
         raise InvalidValueError(f"weights must be (photo, smooth, geometry), got {weights!r}")
     fwd, inv = _poses(poses, poses_inv)
     return frame_pairs_loss(imgs, depths, {(1, 0): (fwd[0], inv[0]), (1, 2): (fwd[1], inv[1])}, K, weights,
-                            use_ssim=use_ssim, auto_mask=auto_mask, self_mask=self_mask, padding_mode=padding_mode)
+                            **options)
 
 
 def frame_pairs_loss(

@@ -55,10 +55,8 @@ class PoseDecoder(nn.Module):
     """
 
     def __init__(self, num_inputs: int = 1, in_channels: int = 512, hidden: int = 256,
-                 scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), antisymmetric: bool = False,
-                 mirror: bool = False) -> None:
+                 scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE)) -> None:
         super().__init__()
-        self.antisymmetric, self.mirror = antisymmetric, mirror
         if num_inputs < 1:
             raise InvalidValueError(f"num_inputs must be >= 1, got {num_inputs}")
         self.num_inputs = num_inputs
@@ -176,6 +174,10 @@ class _PoseNet(nn.Module):
     mirror = False
     swap_weight = 1.0  # lambda in (g(t, s) - lambda g(s, t)) / (1 + lambda); training may ramp it up to 1
 
+    def __init__(self, antisymmetric: bool = False, mirror: bool = False) -> None:
+        super().__init__()
+        self.antisymmetric, self.mirror = antisymmetric, mirror
+
     def _inputs(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None
                 ) -> list[tuple[torch.Tensor, tuple[int, ...]]]:
         """The tensors :meth:`_pose` reads, each with its groups of ``2 c`` channels ([t (c), s (c)])."""
@@ -232,8 +234,7 @@ class PoseNetBaseline(_PoseNet):
     def __init__(self, pretrained_path: str | Path | None = None, width: float = 1.0,
                  scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), antisymmetric: bool = False,
                  mirror: bool = False) -> None:
-        super().__init__()
-        self.antisymmetric, self.mirror = antisymmetric, mirror
+        super().__init__(antisymmetric, mirror)
         self.encoder = resnet_encoder(18, 2 * RGB_CHANNELS, pretrained_path, width=width)
         self.decoder = PoseDecoder(num_inputs=1, in_channels=self.encoder.num_ch_enc[-1], hidden=int(256 * width),
                                    scale=scale)
@@ -275,8 +276,7 @@ class PoseNetConcat(_PoseNet):
     def __init__(self, pretrained_path: str | Path | None = None, width: float = 1.0,
                  scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), antisymmetric: bool = False,
                  mirror: bool = False) -> None:
-        super().__init__()
-        self.antisymmetric, self.mirror = antisymmetric, mirror
+        super().__init__(antisymmetric, mirror)
         # the ORB channels' first conv reads only the keypoints (found from the two flag channels)
         self.encoder = resnet_encoder(18, self.in_channels, pretrained_path, width=width,
                                       sparse_from=2 * RGB_CHANNELS,
@@ -386,8 +386,7 @@ class PoseNetAttention(_PoseNet):
     def __init__(self, pretrained_path: str | Path | None = None, width: float = 1.0,
                  scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), antisymmetric: bool = False,
                  mirror: bool = False) -> None:
-        super().__init__()
-        self.antisymmetric, self.mirror = antisymmetric, mirror
+        super().__init__(antisymmetric, mirror)
         self.rgb_encoder = resnet_encoder(18, 2 * RGB_CHANNELS, pretrained_path, width=width)
         self.orb_encoder = resnet_encoder(18, 2 * ORB_CHANNELS, pretrained_path, width=width,
                                           sparse_from=0, flag_channels=(0, ORB_CHANNELS))

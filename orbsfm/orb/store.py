@@ -143,18 +143,12 @@ class OrbSequence:
 
 
 def open_orb(path: str | Path) -> OrbSequence:
-    import zarr
+    """Open an ORB store; refuse one that is missing, unreadable or was never completed."""
+    from orbsfm.io.store import open_complete_group
 
     path = Path(path)
-    if not path.is_dir():
-        raise InputError(path, "ORB store does not exist")
+    g, attrs = open_complete_group(path, "ORB store")
     try:
-        g = zarr.open_group(str(path), mode="r")
-        attrs = dict(g.attrs)
-        if not attrs.get("complete"):
-            raise InputError(path, "ORB store is incomplete (its writer did not finish)")
         return OrbSequence(path=path, records=g["records"], count=g["count"][:], attrs=attrs)
-    except InputError:
-        raise
-    except Exception as e:  # zarr raises several types for a broken store
-        raise InputError(path, f"not a readable ORB store ({type(e).__name__}: {e})") from None
+    except Exception as e:  # a store with the wrong arrays
+        raise InputError(path, f"not an ORB store ({type(e).__name__}: {e})") from None

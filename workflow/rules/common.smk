@@ -15,7 +15,7 @@ envvars:
 
 os.environ["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
 
-from orbsfm.config import validate_config
+from orbsfm.config import imported_networks, validate_config
 from orbsfm.evaluate.protocol import protocol as evaluation_protocol
 from orbsfm.tables.spec import ground_truth_path, slug, soa_settings, table_config, table_specs
 from orbsfm.orb.params import OrbParams, orb_id
@@ -96,8 +96,7 @@ def run_options(run):
     import json
 
     if run in IMPORTED:
-        e = IMPORTED[run]
-        return json.dumps({"posenet": e.get("posenet", "attention"), "depth_encoder": e.get("depth_encoder", 50)})
+        return json.dumps(imported_networks(IMPORTED[run]))
     opts = {**config["training"]["defaults"], **config["training"]["runs"][run]}
     return json.dumps(opts, sort_keys=True)
 

@@ -45,8 +45,8 @@ rule import_checkpoint:
         disp=lambda w: IMPORTED[w.run]["disp"],
         src=sources("orbsfm.cli.released"),
     params:
-        posenet=lambda w: IMPORTED[w.run].get("posenet", "attention"),
-        depth_encoder=lambda w: IMPORTED[w.run].get("depth_encoder", 50),
+        posenet=lambda w: imported_networks(IMPORTED[w.run])["posenet"],
+        depth_encoder=lambda w: imported_networks(IMPORTED[w.run])["depth_encoder"],
         out=lambda w, output: parent(output.best),
     wildcard_constraints:
         run="|".join(IMPORTED) or "no-imported-run",
