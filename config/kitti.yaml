@@ -97,7 +97,7 @@ training:
 # Test time (paper section III-E): SOA with the paper's defaults; the released
 # code's variant (one step, photometric selection) beside it.
 adaptation:
-  soa: {}
+  soa: {iterations: 2}            # the paper's k = 2 Adam steps (every other option its default)
   released: {iterations: 1, selection_loss: photometric}
 
 evaluation:

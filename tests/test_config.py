@@ -122,3 +122,14 @@ def test_the_paper_config_sets_back_every_training_option_the_synthetic_default_
     opt = RunOptions.from_mapping(paper)
     assert (opt.depth_width, opt.pose_width, opt.pose_scale, opt.loss_scales) == (1.0, 1.0, (0.01, 0.01), 1)
     assert not opt.pose_mirror and not opt.pose_antisymmetric and opt.lr_at(0) == 1e-4
+
+
+def test_the_paper_config_sets_back_every_soa_option_the_synthetic_default_sets():
+    # the same merge: an SOA option of the synthetic default's `soa` setting would leak into the paper's
+    from orbsfm.adapt.options import SoaOptions
+
+    default = yaml.safe_load((REPO / "config" / "config.yaml").read_text())["adaptation"]
+    paper = yaml.safe_load((REPO / "config" / "kitti.yaml").read_text())["adaptation"]
+    for name, options in default.items():
+        assert sorted(set(options) - set(paper.get(name, {}))) == [], name
+    assert SoaOptions.from_mapping(paper["soa"]) == SoaOptions()  # the paper's setting: every default

@@ -3,11 +3,14 @@ from scratch with config/config.yaml's options, on routes they never saw.
 
 What each run must get right on every unseen route (rendered with seeds the
 config does not use, each with a turn and a full stop): a lower ATE (7-DoF)
-than the constant-velocity guess, the direction of travel (straight ahead),
-and the turn, its sign and its size within 25 %. Marked ``learning`` (about
-2 + 4 minutes of one core): ``make test-fast`` skips it. Training on the CPU
-is deterministic, so the numbers are those of ``benchmarks/learning_curve.py``
-at the same iteration (docs/BENCHMARKS.md, "Learning in minutes").
+than the constant-velocity guess, the direction of travel (mostly straight
+ahead: more than 0.6 of each step, where the degenerate solutions of short
+runs travel 0.03-0.4 of it sideways or upwards), and the turn, its sign and
+its size within 25 %. Marked ``learning`` (each run trains with both cores;
+about 2 + 3 minutes): ``make test-fast`` skips it. Training on the CPU is
+deterministic, so the numbers are those of ``benchmarks/learning_curve.py``
+and ``benchmarks/seed_spread.py`` at the same iteration and seed
+(docs/BENCHMARKS.md, "Learning in minutes").
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ def test_a_default_run_learns_direction_and_turn_on_unseen_routes(posenet, store
     from orbsfm.tools.learning import learning_curve
     from orbsfm.train.options import RunOptions
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(2)
     opt = RunOptions.from_mapping({**default_config["training"]["defaults"], "posenet": posenet,
                                    "checkpoint_every": 10**9})
     (_, seconds, scores), = learning_curve(opt, stores, opt.iterations, tmp_path / posenet)
@@ -51,7 +54,7 @@ def test_a_default_run_learns_direction_and_turn_on_unseen_routes(posenet, store
     assert len(scores) == 3
     for s in scores:
         assert s.ate_m < s.guess_ate_m, f"{posenet} on {s.name}: ATE {s.ate_m:.2f} m, the guess {s.guess_ate_m:.2f} m"
-        assert s.forward > 0.9, f"{posenet} on {s.name}: travels {s.forward:.2f} straight ahead"
+        assert s.forward > 0.6, f"{posenet} on {s.name}: travels {s.forward:.2f} straight ahead"
         assert abs(s.turn_gt_deg) > 45, f"{s.name} should turn ({s.turn_gt_deg:.0f} deg)"
         assert s.turn_deg * s.turn_gt_deg > 0, f"{posenet} on {s.name}: turn {s.turn_deg:+.0f} vs {s.turn_gt_deg:+.0f}"
         assert s.turn_error <= 0.25, f"{posenet} on {s.name}: turn {s.turn_deg:+.0f} vs {s.turn_gt_deg:+.0f}"

@@ -146,7 +146,7 @@ def test_editing_a_prepare_module_reruns_preparation_only(workdir):
 
 
 def test_editing_a_shared_module_reruns_every_stage_that_imports_it(workdir):
-    undo = _edit(workdir, "orbsfm/io/store.py")  # synth (atomic folders) and prepare use it
+    undo = _edit(workdir, "orbsfm/io/atomic.py")  # synth and prepare write their folders with it
     jobs = planned(workdir)
     undo()
     assert jobs.get("synth_kitti_raw_drive") == 2 and jobs.get("synth_vkitti2") == 1
