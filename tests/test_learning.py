@@ -6,8 +6,8 @@ config does not use, each with a turn and a full stop): a lower ATE (7-DoF)
 than the constant-velocity guess, the direction of travel (mostly straight
 ahead: more than 0.6 of each step, where the degenerate solutions of short
 runs travel 0.03-0.4 of it sideways or upwards), and the turn, its sign and
-its size within 25 %. Marked ``learning`` (each run trains with both cores;
-about 2 + 3 minutes): ``make test-fast`` skips it. Training on the CPU is
+its size within 25 %. Marked ``learning`` (one core; about 3 + 4 minutes,
+beside the other tests on the second core): ``make test-fast`` skips it. Training on the CPU is
 deterministic, so the numbers are those of ``benchmarks/learning_curve.py``
 and ``benchmarks/seed_spread.py`` at the same iteration and seed
 (docs/BENCHMARKS.md, "Learning in minutes").
@@ -45,7 +45,7 @@ def test_a_default_run_learns_direction_and_turn_on_unseen_routes(posenet, store
     from orbsfm.tools.learning import learning_curve
     from orbsfm.train.options import RunOptions
 
-    torch.set_num_threads(2)
+    torch.set_num_threads(1)  # the thread count is part of the float path: 1, as the benchmarks
     opt = RunOptions.from_mapping({**default_config["training"]["defaults"], "posenet": posenet,
                                    "checkpoint_every": 10**9})
     (_, seconds, scores), = learning_curve(opt, stores, opt.iterations, tmp_path / posenet)
