@@ -23,6 +23,7 @@ if "training" in config and RAW is not None:
         wildcard_constraints:
             run="|".join(config["training"]["runs"]),
         threads: threads_of("train")
+        priority: 1  # trainings before the adaptations of finished runs: they are the critical path
         resources:
             **resources_of("train"),
         log:
