@@ -22,7 +22,7 @@ $(STAMP): pyproject.toml requirements.lock
 # and builds Table I (results/table1.csv, .md, .provenance.json), printed at the end,
 # with the top view of every Table I route beside the truth.
 demo: $(STAMP)
-	$(BIN)/snakemake --cores $(CORES) demo --prioritize models/attention/checkpoint_best.pt  # the slowest run first
+	$(BIN)/snakemake --cores $(CORES) demo --prioritize models/attention/checkpoint_best.pt models/concat/checkpoint_best.pt  # the slowest runs first
 	@cat results/table1.md
 	@echo; echo "Trajectory figures (top view, every method beside the truth):"
 	@ls results/figures/trajectories/*/*.png | sed 's/^/  /'
