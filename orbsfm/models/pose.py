@@ -174,9 +174,16 @@ class _PoseNet(nn.Module):
     mirror = False
     swap_weight = 1.0  # lambda in (g(t, s) - lambda g(s, t)) / (1 + lambda); training may ramp it up to 1
 
-    def __init__(self, antisymmetric: bool = False, mirror: bool = False) -> None:
+    def __init__(self, pretrained_path: str | Path | None = None, width: float = 1.0,
+                 scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), antisymmetric: bool = False,
+                 mirror: bool = False) -> None:
         super().__init__()
         self.antisymmetric, self.mirror = antisymmetric, mirror
+        self._build(pretrained_path, width, tuple(scale))
+
+    def _build(self, pretrained_path: str | Path | None, width: float, scale: tuple[float, float]) -> None:
+        """Create the encoders and decoder (the arguments as :func:`make_posenet`'s)."""
+        raise NotImplementedError
 
     def _inputs(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None
                 ) -> list[tuple[torch.Tensor, tuple[int, ...]]]:
@@ -231,10 +238,7 @@ class PoseNetBaseline(_PoseNet):
 
     uses_orb = False
 
-    def __init__(self, pretrained_path: str | Path | None = None, width: float = 1.0,
-                 scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), antisymmetric: bool = False,
-                 mirror: bool = False) -> None:
-        super().__init__(antisymmetric, mirror)
+    def _build(self, pretrained_path: str | Path | None, width: float, scale: tuple[float, float]) -> None:
         self.encoder = resnet_encoder(18, 2 * RGB_CHANNELS, pretrained_path, width=width)
         self.decoder = PoseDecoder(num_inputs=1, in_channels=self.encoder.num_ch_enc[-1], hidden=int(256 * width),
                                    scale=scale)
@@ -273,10 +277,7 @@ class PoseNetConcat(_PoseNet):
     uses_orb = True
     in_channels = 2 * RGB_CHANNELS + 2 * ORB_CHANNELS
 
-    def __init__(self, pretrained_path: str | Path | None = None, width: float = 1.0,
-                 scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), antisymmetric: bool = False,
-                 mirror: bool = False) -> None:
-        super().__init__(antisymmetric, mirror)
+    def _build(self, pretrained_path: str | Path | None, width: float, scale: tuple[float, float]) -> None:
         # the ORB channels' first conv reads only the keypoints (found from the two flag channels)
         self.encoder = resnet_encoder(18, self.in_channels, pretrained_path, width=width,
                                       sparse_from=2 * RGB_CHANNELS,
@@ -383,10 +384,7 @@ class PoseNetAttention(_PoseNet):
 
     uses_orb = True
 
-    def __init__(self, pretrained_path: str | Path | None = None, width: float = 1.0,
-                 scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), antisymmetric: bool = False,
-                 mirror: bool = False) -> None:
-        super().__init__(antisymmetric, mirror)
+    def _build(self, pretrained_path: str | Path | None, width: float, scale: tuple[float, float]) -> None:
         self.rgb_encoder = resnet_encoder(18, 2 * RGB_CHANNELS, pretrained_path, width=width)
         self.orb_encoder = resnet_encoder(18, 2 * ORB_CHANNELS, pretrained_path, width=width,
                                           sparse_from=0, flag_channels=(0, ORB_CHANNELS))

@@ -2,6 +2,11 @@
 
 # what every prepare rule passes the same way
 PREPARE_PARAMS = dict(size=SIZE, interpolation=PREP["interpolation"], compression=PREP.get("compression", "none"))
+def prepare_params(root, camera):
+    """The params of a test-sequence prepare rule: its download root, camera, and the shared ones."""
+    return dict(root=root, camera=camera, **PREPARE_PARAMS)
+
+
 PREPARE_ARGS = ("--size {params.size} --interpolation {params.interpolation} --compression {params.compression} "
                 "--out {output} > {log} 2>&1")
 
@@ -76,9 +81,7 @@ if ODO is not None:
             seq=f"{ODO['root']}/sequences/{{sequence}}",
             src=sources("orbsfm.cli.prepare"),
         params:
-            root=lambda w, input: parent(input.seq, 2),
-            camera=ODO["camera"],
-            **PREPARE_PARAMS,
+            **prepare_params(lambda w, input: parent(input.seq, 2), ODO["camera"]),
         wildcard_constraints:
             sequence=r"\d{2}",
         threads: threads_of("prepare")
@@ -102,9 +105,7 @@ if VK2 is not None:
             scene=f"{VK2['root']}/Scene{{scene}}",
             src=sources("orbsfm.cli.prepare"),
         params:
-            root=lambda w, input: parent(input.scene),
-            camera=VK2["camera"],
-            **PREPARE_PARAMS,
+            **prepare_params(lambda w, input: parent(input.scene), VK2["camera"]),
         wildcard_constraints:
             scene=r"\d{2}",
         threads: threads_of("prepare")
