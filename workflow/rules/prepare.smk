@@ -2,11 +2,6 @@
 
 # what every prepare rule passes the same way
 PREPARE_PARAMS = dict(size=SIZE, interpolation=PREP["interpolation"], compression=PREP.get("compression", "none"))
-def prepare_params(root, camera):
-    """The params of a test-sequence prepare rule: its download root, camera, and the shared ones."""
-    return dict(root=root, camera=camera, **PREPARE_PARAMS)
-
-
 PREPARE_ARGS = ("--size {params.size} --interpolation {params.interpolation} --compression {params.compression} "
                 "--out {output} > {log} 2>&1")
 
@@ -72,16 +67,21 @@ if RAW is not None:
             "--mapping {input.mapping} --out {output} > {log} 2>&1"
 
 
-if ODO is not None:
+# A test sequence (an odometry sequence, a vKITTI2 scene under one condition) -> its store:
+# one rule, the vKITTI2 one the same with its own paths (`use rule`).
+if ODO is not None or VK2 is not None:
 
     rule prepare_kitti_odometry:
         output:
             directory("prepared/kitti_odometry/{sequence}.zarr"),
         input:
-            seq=f"{ODO['root']}/sequences/{{sequence}}",
+            seq=lambda w: f"{ODO['root']}/sequences/{w.sequence}",
             src=sources("orbsfm.cli.prepare"),
         params:
-            **prepare_params(lambda w, input: parent(input.seq, 2), ODO["camera"]),
+            kind="kitti-odometry",
+            where=lambda w, input: f"--root {parent(input.seq, 2)} --sequence {w.sequence}",
+            camera=lambda w: ODO["camera"],
+            **PREPARE_PARAMS,
         wildcard_constraints:
             sequence=r"\d{2}",
         threads: threads_of("prepare")
@@ -92,29 +92,23 @@ if ODO is not None:
         conda:
             ENV
         shell:
-            "orbsfm prepare kitti-odometry --root {params.root} --sequence {wildcards.sequence} "
-            f"--camera {{params.camera}} {PREPARE_ARGS}"
+            f"orbsfm prepare {{params.kind}} {{params.where}} --camera {{params.camera}} {PREPARE_ARGS}"
 
 
 if VK2 is not None:
 
-    rule prepare_vkitti2:
+    use rule prepare_kitti_odometry as prepare_vkitti2 with:
         output:
             directory("prepared/vkitti2/Scene{scene}_{condition}.zarr"),
         input:
             scene=f"{VK2['root']}/Scene{{scene}}",
             src=sources("orbsfm.cli.prepare"),
         params:
-            **prepare_params(lambda w, input: parent(input.scene), VK2["camera"]),
+            kind="vkitti2",
+            where=lambda w, input: f"--root {parent(input.scene)} --scene {w.scene} --condition {w.condition}",
+            camera=VK2["camera"],
+            **PREPARE_PARAMS,
         wildcard_constraints:
             scene=r"\d{2}",
-        threads: threads_of("prepare")
-        resources:
-            **resources_of("prepare"),
         log:
             "logs/prepare/vkitti2/Scene{scene}_{condition}.log",
-        conda:
-            ENV
-        shell:
-            "orbsfm prepare vkitti2 --root {params.root} --scene {wildcards.scene} --condition {wildcards.condition} "
-            f"--camera {{params.camera}} {PREPARE_ARGS}"
