@@ -15,7 +15,7 @@ from orbsfm.synth import render as rn
 from orbsfm.synth.city import make_world
 from orbsfm.synth.rig import CAMERA_HEIGHT_M
 from orbsfm.synth.routes import make_route
-from orbsfm.synth.scene import Trajectory, World, camera_poses
+from orbsfm.synth.scene import Trajectory, World, camera_mount, camera_poses
 
 K = np.array([[721.5377, 0.0, 609.5593], [0.0, 721.5377, 172.854], [0.0, 0.0, 1.0]])
 W, H = 1242, 375
