@@ -8,7 +8,7 @@ from pathlib import Path
 
 from orbsfm.cli.arguments import positive
 from orbsfm.errors import InvalidValueError
-from orbsfm.synth import layouts, rig
+from orbsfm.synth import layouts
 from orbsfm.synth.render import CONDITIONS
 from orbsfm.tools.progress import progress_bar
 

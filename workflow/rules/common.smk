@@ -112,7 +112,6 @@ EVAL = evaluation_protocol(config.get("evaluation"))  # align, precision, segmen
 # a prepared store -> a KITTI pose file (`orbsfm export-poses` / `constant-velocity`)
 STORE_POSES_INPUT = dict(store="prepared/{dataset}/{sequence}.zarr", src=sources("orbsfm.cli.inspect"))
 RUNS = [*config.get("training", {}).get("runs", {}), *config.get("imported", {})]
-SETTINGS = config.get("adaptation", {})
 TABLES = config.get("tables", {})
 
 
