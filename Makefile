@@ -21,8 +21,12 @@ $(STAMP): pyproject.toml requirements.lock
 # The synthetic default, end to end: renders the world, trains, adapts, evaluates,
 # and builds Table I (results/table1.csv, .md, .provenance.json), printed at the end,
 # with the top view of every Table I route beside the truth.
+# The slowest trainings first (config/config.yaml's runs): the demo's critical path.
+# With other runs in the config, name theirs, or none: make demo DEMO_FIRST=
+DEMO_FIRST ?= models/attention/checkpoint_best.pt models/concat/checkpoint_best.pt
+
 demo: $(STAMP)
-	$(BIN)/snakemake --cores $(CORES) demo --prioritize models/attention/checkpoint_best.pt models/concat/checkpoint_best.pt  # the slowest runs first
+	$(BIN)/snakemake --cores $(CORES) demo $(if $(DEMO_FIRST),--prioritize $(DEMO_FIRST))
 	@cat results/table1.md
 	@echo; echo "Trajectory figures (top view, every method beside the truth):"
 	@ls results/figures/trajectories/*/*.png | sed 's/^/  /'
