@@ -384,3 +384,47 @@ def test_orb_posenets_read_only_the_keypoints_and_give_the_dense_result(kind):
         sparse_convs[0].max_density = -1.0  # force the dense convolution
         dense = net(rgb, orb)
     torch.testing.assert_close(sparse, dense, rtol=1e-4, atol=1e-6)
+
+
+@pytest.mark.parametrize("dense, flags, swap, mirror", [
+    (0, (0, 33), True, True), (6, (6, 39), True, True), (0, (0, 33), False, True), (6, (6, 39), True, False)])
+def test_keypoint_map_variants_equal_the_dense_variants_to_the_bit(dense, flags, swap, mirror):
+    """The swapped and mirrored pairs built at the keypoints give the convolution, and its
+    weight gradient, that the dense variants give: the same numbers, not close ones."""
+    from orbsfm.models.encoders import KeypointMaps, SparseInputConv2d
+    from orbsfm.models.pose import _swap_index, _variants
+
+    torch.manual_seed(1)
+    h, w = 63, 97
+    x = torch.cat([torch.randn(3, dense, h, w), _sparse_orb(3, h, w, 40)], 1)
+    conv = SparseInputConv2d(dense + 66, 8, 7, stride=2, padding=3, bias=True, dense_channels=dense,
+                             flag_channels=flags)
+    order = _swap_index(*((dense, 66) if dense else (66,))) if swap else None
+    maps = _variants(conv.sparse_input(x), order, mirror)
+    assert isinstance(maps, KeypointMaps) and maps.shape == (3 * (1 + swap) * (1 + mirror), dense + 66, h, w)
+    from_dense = conv(_variants(x, order, mirror))  # the dense variants, found sparse by the conv itself
+    from_keypoints = conv(maps)
+    assert torch.equal(from_keypoints, from_dense)
+    (g_k,) = torch.autograd.grad(from_keypoints.square().sum(), conv.weight)
+    (g_d,) = torch.autograd.grad(from_dense.square().sum(), conv.weight)
+    assert torch.equal(g_k, g_d)
+
+
+@pytest.mark.parametrize("kind", ["concat", "attention"])
+def test_orb_posenets_through_keypoint_maps_equal_the_dense_variants_to_the_bit(kind, monkeypatch):
+    from orbsfm.models.encoders import KeypointMaps
+
+    torch.manual_seed(0)
+    net = make_posenet(kind, width=0.25, antisymmetric=True, mirror=True)
+    rgb, orb = torch.randn(2, 6, 64, 128), _sparse_orb(2, 64, 128, 150)
+    new = net.forward_and_reverse(rgb, orb)
+    grads_new = torch.autograd.grad(sum(p.square().sum() for p in new), list(net.parameters()))
+    inputs = net._inputs(rgb, orb)
+    assert sum(isinstance(x, KeypointMaps) for x, _ in inputs) == 1
+    # the previous path: variants written densely, the keypoints found in them by the conv
+    dense = [(torch.cat([rgb, orb], 1), (6, 66))] if kind == "concat" else [(rgb, (6,)), (orb, (66,))]
+    monkeypatch.setattr(type(net), "_inputs", lambda self, rgb_pair, orb_pair: dense)
+    old = net.forward_and_reverse(rgb, orb)
+    grads_old = torch.autograd.grad(sum(p.square().sum() for p in old), list(net.parameters()))
+    assert all(torch.equal(a, b) for a, b in zip(new, old))
+    assert all(torch.equal(a, b) for a, b in zip(grads_new, grads_old))

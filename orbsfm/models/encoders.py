@@ -70,29 +70,43 @@ class SparseInputConv2d(nn.Conv2d):
         self.dense_channels, self.max_density = dense_channels, max_density
         self.flag_channels = None if flag_channels is None else tuple(flag_channels)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def sparse_input(self, x: torch.Tensor) -> "KeypointMaps | torch.Tensor":
+        """``x`` as :class:`KeypointMaps` for this convolution, or ``x`` itself when the
+        dense convolution is the one to use (wrong shape, or above ``max_density``)."""
+        if x.dim() != 4 or x.shape[1] != self.in_channels:
+            return x
+        d = self.dense_channels
+        flags = x[:, d:] if self.flag_channels is None else x[:, list(self.flag_channels)]
+        hit = flags.ne(0).any(1)  # (B, H, W): pixels with a keypoint
+        if hit.sum().item() > self.max_density * hit.numel():
+            return x
+        bi, yi, xi = hit.nonzero(as_tuple=True)
+        return KeypointMaps(x[:, :d] if d else None, tuple(x.shape), bi, yi, xi, x[bi, d:, yi, xi])
+
+    def forward(self, x: "torch.Tensor | KeypointMaps") -> torch.Tensor:
         """``conv2d(x)``.
 
         Args:
-            x: (B, in_channels, H, W).
+            x: (B, in_channels, H, W), or the same maps as :class:`KeypointMaps`
+                (from :meth:`sparse_input`, or their variants).
 
         Returns:
             (B, out_channels, Ho, Wo), as ``nn.Conv2d`` gives.
         """
-        if x.dim() != 4 or x.shape[1] != self.in_channels:
-            return super().forward(x)  # nn.Conv2d's own error
+        if not isinstance(x, KeypointMaps):
+            x = self.sparse_input(x)
+            if not isinstance(x, KeypointMaps):
+                return super().forward(x)  # dense, or nn.Conv2d's own error
+        if x.shape[1] != self.in_channels or (x.dense is None) != (self.dense_channels == 0):
+            raise InvalidValueError(f"{type(self).__name__} expects maps of {self.in_channels} channels, "
+                                    f"{self.dense_channels} of them dense, got {x.shape} with "
+                                    f"{0 if x.dense is None else x.dense.shape[1]} dense")
         d = self.dense_channels
-        tail = x[:, d:]
-        flags = tail if self.flag_channels is None else x[:, list(self.flag_channels)]
-        hit = flags.ne(0).any(1)  # (B, H, W): pixels with a keypoint
-        if hit.sum().item() > self.max_density * hit.numel():
-            return super().forward(x)
         (kh, kw), (sh, sw), (ph, pw) = self.kernel_size, self.stride, self.padding
         b, _, h, w = x.shape
         ho, wo = (h + 2 * ph - kh) // sh + 1, (w + 2 * pw - kw) // sw + 1
-        rows = torch.zeros(b * ho * wo + 1, self.out_channels, dtype=x.dtype, device=x.device)  # + a sink row
-        bi, yi, xi = hit.nonzero(as_tuple=True)
-        feats = tail[bi, :, yi, xi]  # (N, C_tail)
+        bi, yi, xi, feats = x.bi, x.yi, x.xi, x.feats  # (N,) each and (N, C_tail)
+        rows = torch.zeros(b * ho * wo + 1, self.out_channels, dtype=feats.dtype, device=feats.device)  # + a sink row
         weight = self.weight[:, d:]
         # tap dy reaches output row (y + ph - dy) / sh when that is whole: split the keypoints by
         # (y + ph) mod sh and (x + pw) mod sw, each class meeting its own subset of taps
@@ -101,7 +115,7 @@ class SparseInputConv2d(nn.Conv2d):
                 sel = ((yi + ph) % sh == ry) & ((xi + pw) % sw == rx)
                 if not sel.any():
                     continue
-                dys, dxs = torch.arange(ry, kh, sh, device=x.device), torch.arange(rx, kw, sw, device=x.device)
+                dys, dxs = torch.arange(ry, kh, sh, device=feats.device), torch.arange(rx, kw, sw, device=feats.device)
                 taps = weight[:, :, ry::sh, rx::sw]  # (O, C_tail, ny, nx)
                 contrib = feats[sel] @ taps.permute(1, 2, 3, 0).reshape(taps.shape[1], -1)  # (n, ny * nx * O)
                 oy = (yi[sel, None] + ph - dys) // sh  # (n, ny)
@@ -109,13 +123,72 @@ class SparseInputConv2d(nn.Conv2d):
                 inside = ((oy >= 0) & (oy < ho))[:, :, None] & ((ox >= 0) & (ox < wo))[:, None, :]
                 index = (bi[sel, None, None] * ho + oy[:, :, None]) * wo + ox[:, None, :]
                 index = torch.where(inside, index, b * ho * wo)  # taps that fall outside go to the sink
-                rows = rows.index_add(0, index.reshape(-1), contrib.reshape(-1, self.out_channels).to(rows.dtype))
+                rows.index_add_(0, index.reshape(-1), contrib.reshape(-1, self.out_channels).to(rows.dtype))
         out = rows[:-1].reshape(b, ho, wo, self.out_channels).permute(0, 3, 1, 2)
         if d:
-            out = out + F.conv2d(x[:, :d], self.weight[:, :d], None, self.stride, self.padding)
+            out = out + F.conv2d(x.dense, self.weight[:, :d], None, self.stride, self.padding)
         if self.bias is not None:
             out = out + self.bias[:, None, None]
         return out
+
+
+class KeypointMaps:
+    """Maps of ``shape`` (B, C, H, W) held as their first ``d`` channels dense and the
+    rest at the keypoints only: the input :class:`SparseInputConv2d` reads.
+
+    Built by :meth:`SparseInputConv2d.sparse_input`; :meth:`variants` gives the
+    channel-swapped and mirrored maps a symmetric PoseNet reads without writing
+    them densely (at 128x64 the dense variants of a batch's ORB pairs are 35 MB,
+    for some 300 keypoints a pair). The keypoints are kept in the order of
+    ``nonzero`` on the dense maps (batch, row, column), so a convolution over the
+    variants equals the one over their dense form to the last bit.
+
+    Attributes:
+        dense: (B, d, H, W) or None (d = 0).
+        shape: (B, C, H, W) of the whole maps.
+        bi, yi, xi: (N,) batch, row and column of each keypoint.
+        feats: (N, C - d) the channels after ``d`` at each keypoint.
+    """
+
+    def __init__(self, dense: torch.Tensor | None, shape: tuple[int, ...], bi: torch.Tensor, yi: torch.Tensor,
+                 xi: torch.Tensor, feats: torch.Tensor) -> None:
+        self.dense, self.shape = dense, torch.Size(shape)
+        self.bi, self.yi, self.xi, self.feats = bi, yi, xi, feats
+
+    def dim(self) -> int:
+        return len(self.shape)
+
+    def variants(self, swap: torch.Tensor | None, mirror: bool) -> "KeypointMaps":
+        """``[x, x[:, swap], flip(x), flip(x[:, swap])]`` along the batch, the parts asked for
+        (as :func:`orbsfm.models.pose._variants` stacks dense maps).
+
+        Args:
+            swap: (C,) channel order; it must keep the dense channels among themselves.
+            mirror: also the maps mirrored left-right.
+        """
+        b, c, h, w = self.shape
+        d = 0 if self.dense is None else self.dense.shape[1]
+        dense, feats = [self.dense], [self.feats]
+        if swap is not None:
+            if not bool((swap[:d] < d).all()):
+                raise InvalidValueError("the channel swap must keep the dense channels among themselves")
+            dense.append(None if self.dense is None else self.dense[:, swap[:d]])
+            feats.append(self.feats[:, swap[d:] - d])
+        k = len(feats) * (1 + mirror)
+        bi = torch.cat([self.bi + i * b for i in range(len(feats))])
+        yi, xi = self.yi.repeat(len(feats)), self.xi.repeat(len(feats))
+        feats = torch.cat(feats)
+        if mirror:  # the mirrored keypoints in the order nonzero finds them: by (batch, row, mirrored column)
+            order = torch.argsort((bi * h + yi) * w + (w - 1 - xi))
+            bi = torch.cat([bi, bi[order] + len(dense) * b])
+            yi, xi = torch.cat([yi, yi[order]]), torch.cat([xi, w - 1 - xi[order]])
+            feats = torch.cat([feats, feats[order]])
+        out_dense = None
+        if self.dense is not None:
+            out_dense = torch.cat(dense)
+            if mirror:
+                out_dense = torch.cat([out_dense, out_dense.flip(-1)])
+        return KeypointMaps(out_dense, (k * b, c, h, w), bi, yi, xi, feats)
 
 
 def _narrow_resnet(blocks: tuple[int, ...], base: int) -> nn.Module:
@@ -208,11 +281,12 @@ class ResNetEncoder(nn.Module):
         self.layer3 = net.layer3
         self.layer4 = net.layer4
 
-    def forward(self, x: torch.Tensor) -> list[torch.Tensor]:
+    def forward(self, x: "torch.Tensor | KeypointMaps") -> list[torch.Tensor]:
         """Feature pyramid of ``x``.
 
         Args:
-            x: (B, in_channels, H, W).
+            x: (B, in_channels, H, W), or :class:`KeypointMaps` of that shape for a
+                ``sparse_from`` encoder.
 
         Returns:
             5 maps: relu(bn1(conv1(x))) (B, 64, H/2, W/2), layer1 (B, c1, H/4, W/4),

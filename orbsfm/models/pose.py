@@ -30,7 +30,7 @@ import torch
 from torch import nn
 
 from orbsfm.errors import InvalidValueError
-from orbsfm.models.encoders import resnet_encoder
+from orbsfm.models.encoders import KeypointMaps, resnet_encoder
 
 RGB_CHANNELS = 3
 ORB_CHANNELS = 33
@@ -106,11 +106,13 @@ def _check_same_size(name: str, rgb_pair: torch.Tensor, orb_pair: torch.Tensor) 
         )
 
 
-def _variants(x: torch.Tensor, swap: torch.Tensor | None, mirror: bool) -> torch.Tensor:
+def _variants(x: torch.Tensor | KeypointMaps, swap: torch.Tensor | None, mirror: bool
+              ) -> torch.Tensor | KeypointMaps:
     """``x`` and the variants a symmetric PoseNet reads, stacked along the batch.
 
     Args:
-        x: (B, C, H, W) pairs.
+        x: (B, C, H, W) pairs, dense or as :class:`KeypointMaps` (whose variants are
+            built at the keypoints alone: :meth:`KeypointMaps.variants`).
         swap: (C,) channel order that exchanges the pair's two frames, or None.
         mirror: also every pair mirrored left-right.
 
@@ -123,6 +125,8 @@ def _variants(x: torch.Tensor, swap: torch.Tensor | None, mirror: bool) -> torch
     b, k = x.shape[0], (1 + (swap is not None)) * (1 + mirror)
     if k == 1:
         return x
+    if isinstance(x, KeypointMaps):
+        return x.variants(swap, mirror)
     out = x.new_empty((k * b, *x.shape[1:]))
     out[:b] = x
     if swap is not None:
@@ -213,7 +217,7 @@ class _PoseNet(nn.Module):
     def _symmetric(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor | None, swap: bool) -> torch.Tensor:
         """g on the pairs (and, with ``swap``, on the swapped pairs after them: (2B, 6)); with
         ``mirror`` each is (g(x) + S g(mirror(x))) / 2. The order-blind core."""
-        inputs = [_variants(x, _swap_index(*groups, device=x.device) if swap else None, self.mirror)
+        inputs = [_variants(x, _swap_index(*groups, device=rgb_pair.device) if swap else None, self.mirror)
                   for x, groups in self._inputs(rgb_pair, orb_pair)]
         g = self._pose(*inputs)
         if not self.mirror:
@@ -301,7 +305,8 @@ class PoseNetConcat(_PoseNet):
         return self._output(rgb_pair, orb_pair)
 
     def _inputs(self, rgb_pair, orb_pair):
-        return [(torch.cat([rgb_pair, orb_pair], dim=1), (2 * RGB_CHANNELS, 2 * ORB_CHANNELS))]  # (B, 72, H, W)
+        x = self.encoder.conv1.sparse_input(torch.cat([rgb_pair, orb_pair], dim=1))  # (B, 72, H, W)
+        return [(x, (2 * RGB_CHANNELS, 2 * ORB_CHANNELS))]
 
     def _pose(self, x: torch.Tensor) -> torch.Tensor:
         return self.decoder([self.encoder(x)[-1]])
@@ -423,7 +428,7 @@ class PoseNetAttention(_PoseNet):
         return f_rgb, attended, weights
 
     def _inputs(self, rgb_pair, orb_pair):
-        return [(rgb_pair, (2 * RGB_CHANNELS,)), (orb_pair, (2 * ORB_CHANNELS,))]
+        return [(rgb_pair, (2 * RGB_CHANNELS,)), (self.orb_encoder.conv1.sparse_input(orb_pair), (2 * ORB_CHANNELS,))]
 
     def _pose(self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor) -> torch.Tensor:
         f_rgb, attended, _ = self._attend(rgb_pair, orb_pair)
