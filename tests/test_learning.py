@@ -6,7 +6,7 @@ config does not use, each with a turn and a full stop): a lower ATE (7-DoF)
 than the constant-velocity guess, the direction of travel (mostly straight
 ahead: more than 0.6 of each step, where the degenerate solutions of short
 runs travel 0.03-0.4 of it sideways or upwards), and the turn, its sign and
-its size within 25 %. Marked ``learning`` (one core; about 2.2 + 3.5 minutes,
+its size within 25 %. Marked ``learning`` (one core; about 2.3 + 3 minutes,
 beside the other tests on the second core): ``make test-fast`` skips it. Training on the CPU is
 deterministic, so the numbers are those of ``benchmarks/learning_curve.py``
 and ``benchmarks/seed_spread.py`` at the same iteration and seed

@@ -1,0 +1,213 @@
+"""Digest sidecars: the sha256 of a stage output, recorded once, by the command that wrote it.
+
+Beside every output ``X`` that a provenance chain links (prepared and ORB
+stores, checkpoints, training configs, predictions, records, metrics), the
+writing command leaves ``X.digest.json``::
+
+    {"path": ..., "size": ..., "mtime_ns": ..., "sha256": "sha256:...",
+     "producer": {"command": "orbsfm prepare", "orbsfm": ..., "git_commit": ...},
+     "inputs": {"<path>": {"sha256": ..., "size": ..., "mtime_ns": ...}, ...}}
+
+A digest is trusted only while the output's size and modification time are
+the ones recorded (DVC's state cache works the same way): a rewritten or
+touched output, or a stale sidecar, is hashed again. ``size`` and
+``mtime_ns`` of a folder (a zarr store) are the total bytes of its files and
+the latest modification time of any file or folder below it.
+
+The sidecar is written right after its output is renamed into place (both by
+:func:`orbsfm.io.atomic.atomic_path`), and any earlier sidecar is removed
+before that rename: a kill between the two leaves an output without a
+sidecar (hashed when next needed), never a sidecar that describes other bytes.
+
+``inputs`` records the digests of what the output was made from, taken from
+the inputs' own sidecars where those are trusted and hashed otherwise (raw
+KITTI folders are hashed once, by ``orbsfm prepare``). ``orbsfm audit``
+re-hashes every artifact and checks that each recorded input digest still
+holds, so a sidecar edited to match tampered bytes breaks the chain at the
+artifact it describes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+SUFFIX = ".digest.json"
+
+
+def sidecar_path(path: str | Path) -> Path:
+    """Where the digest sidecar of ``path`` lives: ``{path}.digest.json`` beside it."""
+    p = Path(path)
+    return p.with_name(p.name + SUFFIX)
+
+
+def stat_key(path: str | Path) -> tuple[int, int]:
+    """(size, mtime_ns) of a file; of a folder the total size of its files and the
+    latest mtime_ns of anything below it (the folder itself included).
+
+    Raises:
+        FileNotFoundError: ``path`` does not exist.
+    """
+    p = Path(path)
+    st = p.stat()
+    if not p.is_dir():
+        return st.st_size, st.st_mtime_ns
+    size, latest = 0, st.st_mtime_ns
+    for root, dirs, names in os.walk(p, followlinks=True):
+        for d in dirs:
+            latest = max(latest, os.stat(os.path.join(root, d)).st_mtime_ns)
+        for n in names:
+            s = os.stat(os.path.join(root, n))
+            size += s.st_size
+            latest = max(latest, s.st_mtime_ns)
+    return size, latest
+
+
+def _key(path: str | Path) -> str:
+    return os.path.normpath(str(path))
+
+
+@dataclass
+class Digest:
+    """One sidecar: an output's digest, its stat at writing, who wrote it and from what."""
+
+    path: str
+    size: int
+    mtime_ns: int
+    sha256: str
+    producer: dict[str, Any] = field(default_factory=dict)
+    inputs: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def to_json(self) -> str:
+        return json.dumps({"path": self.path, "size": self.size, "mtime_ns": self.mtime_ns, "sha256": self.sha256,
+                           "producer": self.producer, "inputs": self.inputs}, indent=1) + "\n"
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any]) -> "Digest":
+        return cls(str(data["path"]), int(data["size"]), int(data["mtime_ns"]), str(data["sha256"]),
+                   dict(data.get("producer", {})), {str(k): dict(v) for k, v in data.get("inputs", {}).items()})
+
+    def input_digests(self) -> dict[str, str]:
+        """{normalised input path: sha256} as the producer saw its inputs."""
+        return {_key(p): e["sha256"] for p, e in self.inputs.items()}
+
+
+def read_sidecar(path: str | Path) -> Digest | None:
+    """The sidecar of ``path`` as written, or None when there is none or it cannot be read."""
+    side = sidecar_path(path)
+    try:
+        return Digest.from_mapping(json.loads(side.read_text()))
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def trusted_sidecar(path: str | Path) -> Digest | None:
+    """The sidecar of ``path`` if it still describes the bytes there (same size and mtime_ns)."""
+    d = read_sidecar(path)
+    if d is None:
+        return None
+    try:
+        return d if stat_key(path) == (d.size, d.mtime_ns) else None
+    except FileNotFoundError:
+        return None
+
+
+class DigestBook:
+    """Digests of paths, each found once: from a trusted sidecar, from an input entry of
+    another trusted sidecar (raw inputs have no sidecar of their own), or by hashing.
+
+    ``hashed`` and ``hashed_bytes`` count what had to be read; a table build at any
+    scale should read only small files. ``rehash=True`` ignores every sidecar.
+    """
+
+    def __init__(self, rehash: bool = False) -> None:
+        self.rehash = rehash
+        self._digests: dict[str, str] = {}
+        self._known: dict[str, dict[str, Any]] = {}  # input entries of sidecars read so far
+        self.sidecars: dict[str, Digest] = {}
+        self.hashed: list[str] = []
+        self.hashed_bytes = 0
+
+    def sidecar(self, path: str | Path) -> Digest | None:
+        """The trusted sidecar of ``path`` (its input entries are then known to the book)."""
+        key = _key(path)
+        if key not in self.sidecars:
+            d = None if self.rehash else trusted_sidecar(key)
+            if d is None:
+                return None
+            self.sidecars[key] = d
+            for p, entry in d.inputs.items():
+                self._known.setdefault(_key(p), entry)
+        return self.sidecars[key]
+
+    def digest(self, path: str | Path) -> str:
+        """``sha256:<hex>`` of ``path``."""
+        from orbsfm.tables.hashing import content_hash
+
+        key = _key(path)
+        if key in self._digests:
+            return self._digests[key]
+        d = self.sidecar(key)
+        value = d.sha256 if d is not None else None
+        if value is None and not self.rehash and key in self._known:
+            entry = self._known[key]
+            try:
+                if stat_key(key) == (entry.get("size"), entry.get("mtime_ns")):
+                    value = entry["sha256"]
+            except FileNotFoundError:
+                pass
+        if value is None:
+            value = content_hash(key)
+            self.hashed.append(key)
+            self.hashed_bytes += stat_key(key)[0]
+        self._digests[key] = value
+        return value
+
+    def entry(self, path: str | Path) -> dict[str, Any]:
+        """What a consumer records of an input: sha256, size and mtime_ns."""
+        size, mtime = stat_key(path)
+        return {"sha256": self.digest(path), "size": size, "mtime_ns": mtime}
+
+
+def producer(command: str) -> dict[str, Any]:
+    """Who writes a sidecar: the orbsfm command, the package version and the git commit."""
+    import orbsfm
+    from orbsfm.tools.provenance import git_commit
+
+    return {"command": command, "orbsfm": orbsfm.__version__, "git_commit": git_commit()}
+
+
+@dataclass
+class Recording:
+    """What :func:`orbsfm.io.atomic.atomic_path` needs to leave a sidecar beside its output:
+    the producing command and the input paths (their digests are looked up once, in
+    :meth:`entries`, and shared by every output of the command)."""
+
+    command: str
+    inputs: Iterable[str | Path] = ()
+    _entries: dict[str, dict[str, Any]] | None = None
+    _producer: dict[str, Any] | None = None
+
+    def entries(self) -> dict[str, dict[str, Any]]:
+        if self._entries is None:
+            book = DigestBook()
+            self._entries = {str(p): book.entry(p) for p in self.inputs}
+        return self._entries
+
+    def producer(self) -> dict[str, Any]:
+        if self._producer is None:
+            self._producer = producer(self.command)
+        return self._producer
+
+
+def write_sidecar(out: str | Path, sha256: str, recording: Recording) -> None:
+    """Write the sidecar of ``out`` (already in place), atomically."""
+    from orbsfm.io.atomic import write_text
+
+    size, mtime = stat_key(out)
+    d = Digest(str(out), size, mtime, sha256, recording.producer(), recording.entries())
+    write_text(sidecar_path(out), d.to_json())
