@@ -11,6 +11,7 @@ from orbsfm.cli.arguments import positive
 from orbsfm.errors import InputError
 from orbsfm.evaluate.metrics import evaluate
 from orbsfm.io.atomic import write_text
+from orbsfm.io.digests import Recording
 from orbsfm.io.poses import read_pose_file
 
 
@@ -27,10 +28,11 @@ def run(args: argparse.Namespace) -> int:
     res = evaluate(gt.poses, pred.poses, pred.frames, args.align, args.precision, tuple(args.lengths))
     record = {"gt": str(gt.path), "pred": str(pred.path), **res.to_dict()}
     record = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in record.items()}
+    made_from = Recording("orbsfm evaluate", [args.pred, args.gt])
     if args.segments:
-        write_text(Path(args.segments), res.per_segment.to_text())
+        write_text(Path(args.segments), res.per_segment.to_text(), made_from)
     if args.out:
-        write_text(Path(args.out), json.dumps(record, indent=2) + "\n")
+        write_text(Path(args.out), json.dumps(record, indent=2) + "\n", made_from)
     if args.json:
         print(json.dumps(record))
     else:

@@ -19,17 +19,19 @@ from orbsfm.data.snippets import SnippetDataset
 from orbsfm.errors import InputError
 from orbsfm.infer.trajectory import Prediction, load_networks
 from orbsfm.io.atomic import atomic_path
+from orbsfm.io.digests import Recording
 from orbsfm.io.poses import write_pose_file
 from orbsfm.io.store import open_prepared
 from orbsfm.tools.device import pick_device
 
 
-def _write_record(path: Path, pred: Prediction, attrs: dict, groups: dict[str, dict[str, np.ndarray]]) -> None:
+def _write_record(path: Path, pred: Prediction, attrs: dict, groups: dict[str, dict[str, np.ndarray]],
+                  record: Recording) -> None:
     import h5py
 
     from orbsfm.tools.provenance import provenance
 
-    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+    with atomic_path(path, record) as tmp, h5py.File(tmp, "w") as f:
         for name, value in (("vectors", pred.vectors), ("relative", pred.relative), ("poses", pred.poses)):
             f.create_dataset(name, data=value)
         for gname, data in groups.items():
@@ -64,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
              "orb": args.orb or "", "posenet": train_opt.posenet, "frames": len(store),
              "frame_ids": store.frame_ids.tolist()}
     groups: dict[str, dict[str, np.ndarray]] = {}
+    record = Recording(f"orbsfm {args.command}", [args.checkpoint, args.store, *([args.orb] if orb else [])])
     if args.command == "infer":
         from orbsfm.infer.trajectory import predict_trajectory
 
@@ -88,12 +91,13 @@ def run(args: argparse.Namespace) -> int:
             save_checkpoint(args.adapted_checkpoint, {"depth_net": depth_net.state_dict(),
                                                       "pose_net": pose_net.state_dict(),
                                                       "options": train_opt.to_dict(), "soa_options": opt.to_dict(),
-                                                      "adapted_from": str(args.checkpoint), "sequence": str(args.store)})
+                                                      "adapted_from": str(args.checkpoint), "sequence": str(args.store)},
+                            record)
         n = len(rec.selected)
         kept = rec.selected[rec.adapted]
         print(f"{args.out}: SOA on {int(rec.adapted.sum())} of {n} pairs; pass kept per snippet: "
               + ", ".join(f"{i}: {int((kept == i).sum())}" for i in range(opt.iterations + 1)))
     if args.record:
-        _write_record(Path(args.record), pred, attrs, groups)
-    write_pose_file(args.out, pred.poses)
+        _write_record(Path(args.record), pred, attrs, groups, record)
+    write_pose_file(args.out, pred.poses, record=record)
     return 0

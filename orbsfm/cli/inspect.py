@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from orbsfm.io.digests import Recording
+
 
 def run(args: argparse.Namespace) -> int:
     if args.command == "check-config":
@@ -29,7 +31,7 @@ def _export_poses(args: argparse.Namespace) -> int:
     p = open_prepared(args.store)
     if p.poses is None:
         raise InputError(Path(args.store), "store has no ground-truth poses")
-    write_pose_file(args.out, p.poses)
+    write_pose_file(args.out, p.poses, record=Recording("orbsfm export-poses", [args.store]))
     return 0
 
 
@@ -39,7 +41,8 @@ def _constant_velocity(args: argparse.Namespace) -> int:
     from orbsfm.io.poses import write_pose_file
     from orbsfm.io.store import open_prepared
 
-    write_pose_file(args.out, constant_velocity(len(open_prepared(args.store))))
+    write_pose_file(args.out, constant_velocity(len(open_prepared(args.store))),
+                    record=Recording("orbsfm constant-velocity", [args.store]))
     return 0
 
 

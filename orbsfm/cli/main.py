@@ -189,6 +189,8 @@ def _tables(sub: argparse._SubParsersAction) -> None:
                    help="the config's table sections as JSON (orbsfm.tables.spec.table_config; the workflow passes them)")
     p.add_argument("--table", required=True, choices=["table1", "table2", "table3"])
     p.add_argument("--out", required=True, help="results/tableN.csv; the .md and .provenance.json go beside it")
+    p.add_argument("--rehash", action="store_true",
+                   help="hash every artifact's bytes, ignoring the digest sidecars (orbsfm audit always does)")
     p.set_defaults(module="orbsfm.cli.tables")
     a = sub.add_parser("audit", help="re-hash a table's provenance chain; exit 1 naming the first changed artifact")
     a.add_argument("table", help="results/tableN.csv (its .provenance.json is read)")

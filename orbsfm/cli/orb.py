@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from orbsfm.errors import ConfigError
+from orbsfm.io.digests import Recording
 from orbsfm.orb.extract import extract_sequence
 from orbsfm.orb.params import OrbParams, orb_id
 
@@ -19,7 +20,8 @@ def run(args: argparse.Namespace) -> int:
                        fast_threshold=args.fast_threshold, gray=args.gray)
     if args.orb_id and args.orb_id != orb_id(params):
         raise ConfigError(f"--orb-id {args.orb_id} does not match the parameters given (they hash to {orb_id(params)})")
-    summary = extract_sequence(args.store, args.out, params, progress=not args.quiet)
+    summary = extract_sequence(args.store, args.out, params, progress=not args.quiet,
+                               record=Recording("orbsfm orb", [args.store]))
     print(f"{args.out}: {summary['frames']} frames, {summary['mean_keypoints']:.0f} keypoints a frame "
           f"(min {summary['min_keypoints']})")
     return 0

@@ -6,6 +6,7 @@ import argparse
 
 from orbsfm.core.splits import moving_frames
 from orbsfm.io import kitti_odometry, kitti_raw, vkitti2
+from orbsfm.io.digests import Recording
 from orbsfm.prepare.stage import prepare_sequence
 
 
@@ -27,8 +28,10 @@ def run(args: argparse.Namespace) -> int:
         source = kitti_odometry.read_sequence(args.root, args.sequence, args.camera)
     else:
         source = vkitti2.read_scene(args.root, args.scene, args.condition, args.camera)
+    raw = [p for _, p in sorted(source.sources.items()) if p]  # hashed once, here: the stores' sidecars keep them
     res = prepare_sequence(source, args.out, args.size, keep=keep, interpolation=args.interpolation,
-                           compression=args.compression, selection=selection, progress=not args.quiet)
+                           compression=args.compression, selection=selection, progress=not args.quiet,
+                           record=Recording(f"orbsfm prepare {args.dataset}", raw))
     print(f"{res.store}: {res.frames_kept} of {res.frames_total} frames, "
           f"{res.original_size[0]}x{res.original_size[1]} -> {res.size[0]}x{res.size[1]}")
     return 0

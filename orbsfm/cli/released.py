@@ -8,6 +8,7 @@ from pathlib import Path
 import yaml
 
 from orbsfm.io.atomic import write_text
+from orbsfm.io.digests import Recording
 from orbsfm.models.released import import_released
 from orbsfm.tables.hashing import content_hash
 from orbsfm.train.checkpoint import save_checkpoint
@@ -24,13 +25,14 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     state = {"depth_net": depth_net.state_dict(), "pose_net": pose_net.state_dict(), "optimizer": {},
              "scaler": {}, "iteration": 0, "best_val": float("nan"), "options": options.to_dict()}
+    record = Recording("orbsfm import-checkpoint", [args.pose, args.disp])
     for name in ("checkpoint_best.pt", "checkpoint_latest.pt"):
-        save_checkpoint(out / name, state)
+        save_checkpoint(out / name, state, record)
     # the provenance chain reads config.yaml beside the checkpoint: here it names the released files
     config = {"options": options.to_dict(), "imported": {
         "pose": {"path": str(args.pose), "sha256": content_hash(args.pose)},
         "disp": {"path": str(args.disp), "sha256": content_hash(args.disp)},
         "note": "released ORB-SfMLearner weights renamed by orbsfm.models.released; not trained here"}}
-    write_text(out / "config.yaml", yaml.safe_dump(config, sort_keys=False))
+    write_text(out / "config.yaml", yaml.safe_dump(config, sort_keys=False), record)
     print(f"{out}: released {args.posenet} PoseNet and ResNet-{args.depth_encoder} DispNet imported")
     return 0

@@ -34,7 +34,7 @@ def _table(args: argparse.Namespace) -> int:
         raise InvalidValueError(f"--table: {args.table!r} has no cells under this --config "
                                 f"(tables with cells: {sorted(specs) or 'none'})")
     spec = specs[args.table]
-    graph = trace(spec)  # one walk of the chain: the provenance file and the rows' seed and code version
+    graph = trace(spec, rehash=args.rehash)  # one walk of the chain: the provenance file, the rows' seed and code
     table = build_table(spec, graph)
     paper = yaml.safe_load(Path(spec.paper).read_text()) if spec.paper else None
     md = to_markdown(table, paper, spec.synthetic)
@@ -43,6 +43,11 @@ def _table(args: argparse.Namespace) -> int:
     write_texts({out: table.to_csv(), md_path: md + "\n"})
     write_texts({provenance_path(out): json.dumps(graph.to_dict({"csv": str(out), "md": str(md_path)}), indent=1) + "\n"})
     print(md)
+    d = graph.digest_summary()
+    print(f"provenance: {d['artifacts']} artifacts; digests from {d.get('sidecar', 0)} sidecars, "
+          f"{d.get('input entry', 0)} producers' input records; {d.get('confirmed', 0)} touched since their "
+          f"sidecar and {d.get('hashed', 0)} without one hashed ({d['hashed_bytes'] / 1e6:.1f} MB read)",
+          file=sys.stderr)
     return 0
 
 
@@ -63,9 +68,10 @@ def _audit(args: argparse.Namespace) -> int:
             return 1
     bad = res.first_mismatch
     if bad is not None:
-        why = ("its content no longer matches the hash recorded when the table was built"
-               if bad.status == "changed" else "it was there when the table was built")
+        why = {"changed": "its content no longer matches the hash recorded when the table was built",
+               "missing": "it was there when the table was built",
+               "unchained": bad.why}[bad.status]
         print(f"audit FAILED: {bad.kind} {bad.path} is {bad.status} ({why})", file=sys.stderr)
         return 1
-    print("audit passed: every artifact matches its recorded hash")
+    print("audit passed: every artifact matches its recorded hash, and every input the digest its product recorded")
     return 0

@@ -15,6 +15,7 @@ from pathlib import Path
 from orbsfm.cli.arguments import options_from
 from orbsfm.data.snippets import SnippetDataset
 from orbsfm.io.atomic import atomic_path
+from orbsfm.io.digests import Recording
 from orbsfm.train.options import RunOptions
 from orbsfm.train.trainer import Trainer
 from orbsfm.train.workstate import fingerprint, fresh_work_state
@@ -53,8 +54,9 @@ def run(args: argparse.Namespace) -> int:
         trainer.validate_and_keep_best()
     elif not (work / "checkpoint_best.pt").exists():
         trainer.save_checkpoint("best")  # no validation drives: the last weights are the best we know
+    record = Recording("orbsfm train", [args.manifest, *stores])  # the outputs' sidecars: made from these
     for name in ("checkpoint_latest.pt", "checkpoint_best.pt", "log.csv", "config.yaml"):
-        with atomic_path(out / name) as tmp:
+        with atomic_path(out / name, record) as tmp:
             shutil.copyfile(work / name, tmp)
     kept = ("the last weights" if opt.best == "last" or val_set is None
             else f"the lowest validation loss, {trainer.best_val:.5f}")

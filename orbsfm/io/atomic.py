@@ -8,6 +8,11 @@ still runs. Files are fsynced before the rename and the folder entry after it,
 so a power cut cannot leave a renamed but empty file either. Folders (zarr
 stores of many chunks) are renamed without a per-file fsync: a crashed store
 is recognised by its missing ``complete`` attribute instead.
+
+Given a :class:`orbsfm.io.digests.Recording`, the writer also leaves the
+output's digest sidecar (``{out}.digest.json``: sha256, size, mtime, producer,
+the inputs' digests) right after the rename; any older sidecar is removed
+before it, so none ever describes other bytes.
 """
 
 from __future__ import annotations
@@ -17,6 +22,10 @@ import os
 import shutil
 from collections.abc import Iterator, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from orbsfm.io.digests import Recording
 
 
 def temporary_sibling(out: Path) -> Path:
@@ -43,12 +52,16 @@ def _remove(path: Path) -> None:
 
 
 @contextlib.contextmanager
-def atomic_path(out: str | Path) -> Iterator[Path]:
+def atomic_path(out: str | Path, record: "Recording | None" = None) -> Iterator[Path]:
     """Yield a temporary path to write ``out``'s content to (a file, or a folder to create).
 
     On success the temporary replaces ``out`` (a folder replaces a folder);
-    on an exception it is removed and ``out`` is left as it was.
+    on an exception it is removed and ``out`` is left as it was. With
+    ``record``, the content is hashed before the rename and the digest
+    sidecar written after it (:mod:`orbsfm.io.digests`).
     """
+    from orbsfm.io.digests import sidecar_path
+
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = temporary_sibling(out)
@@ -59,23 +72,34 @@ def atomic_path(out: str | Path) -> Iterator[Path]:
             raise FileNotFoundError(f"{out}: the writer produced nothing at {tmp}")
         if tmp.is_file():
             _fsync(tmp)
+        digest = None
+        if record is not None:
+            from orbsfm.tables.hashing import content_hash
+
+            digest = content_hash(tmp)  # a folder's hash reads relative paths only: the same after the rename
+        sidecar_path(out).unlink(missing_ok=True)  # an older output's digest goes first
         if out.is_dir() and not out.is_symlink():
             shutil.rmtree(out)
         os.replace(tmp, out)
         _fsync(out.parent)
+        if record is not None:
+            from orbsfm.io.digests import write_sidecar
+
+            write_sidecar(out, digest, record)
     except BaseException:
         _remove(tmp)
         raise
 
 
-def atomic_directory(out: str | Path) -> contextlib.AbstractContextManager[Path]:
+def atomic_directory(out: str | Path, record: "Recording | None" = None
+                     ) -> contextlib.AbstractContextManager[Path]:
     """:func:`atomic_path` for a folder: yields the temporary folder's path (not yet created)."""
-    return atomic_path(out)
+    return atomic_path(out, record)
 
 
-def write_text(out: str | Path, text: str) -> None:
-    """Write ``text`` to ``out`` atomically."""
-    with atomic_path(out) as tmp:
+def write_text(out: str | Path, text: str, record: "Recording | None" = None) -> None:
+    """Write ``text`` to ``out`` atomically (with its digest sidecar, given ``record``)."""
+    with atomic_path(out, record) as tmp:
         tmp.write_text(text)
 
 

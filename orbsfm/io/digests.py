@@ -10,9 +10,15 @@ writing command leaves ``X.digest.json``::
 
 A digest is trusted only while the output's size and modification time are
 the ones recorded (DVC's state cache works the same way): a rewritten or
-touched output, or a stale sidecar, is hashed again. ``size`` and
-``mtime_ns`` of a folder (a zarr store) are the total bytes of its files and
-the latest modification time of any file or folder below it.
+touched output, or a stale sidecar, is hashed again. Snakemake touches every
+output file once its job ends (and creates ``.snakemake_timestamp`` inside
+directory outputs, which hashes and fingerprints skip), so the first command
+that reads an input whose sidecar no longer matches hashes it; when the bytes
+still give the recorded digest, it re-stamps the sidecar with the new size and
+time (:meth:`DigestBook.digest`): each file is hashed by its producer and once
+more by its first reader, and by nobody after. Of a folder (a zarr
+store), ``size`` is the total bytes of its files and ``mtime_ns`` a fingerprint
+of every file's path, size and modification time (:func:`stat_key`).
 
 The sidecar is written right after its output is renamed into place (both by
 :func:`orbsfm.io.atomic.atomic_path`), and any earlier sidecar is removed
@@ -46,25 +52,32 @@ def sidecar_path(path: str | Path) -> Path:
 
 
 def stat_key(path: str | Path) -> tuple[int, int]:
-    """(size, mtime_ns) of a file; of a folder the total size of its files and the
-    latest mtime_ns of anything below it (the folder itself included).
+    """(size, mtime_ns) of a file. Of a folder: the total size of its files, and in place
+    of a time a 60-bit fingerprint of every file's relative path, size and mtime_ns, so a
+    file touched, added, removed or renamed anywhere below changes it (stat calls only).
 
     Raises:
         FileNotFoundError: ``path`` does not exist.
     """
+    import hashlib
+
+    from orbsfm.tables.hashing import SNAKEMAKE_FLAG
+
     p = Path(path)
     st = p.stat()
     if not p.is_dir():
         return st.st_size, st.st_mtime_ns
-    size, latest = 0, st.st_mtime_ns
+    size, h = 0, hashlib.sha256()
     for root, dirs, names in os.walk(p, followlinks=True):
-        for d in dirs:
-            latest = max(latest, os.stat(os.path.join(root, d)).st_mtime_ns)
-        for n in names:
+        dirs.sort()
+        rel = os.path.relpath(root, p)
+        for n in sorted(names):
+            if n == SNAKEMAKE_FLAG:
+                continue
             s = os.stat(os.path.join(root, n))
             size += s.st_size
-            latest = max(latest, s.st_mtime_ns)
-    return size, latest
+            h.update(f"{rel}/{n}\0{s.st_size}\0{s.st_mtime_ns}\n".encode())
+    return size, int(h.hexdigest()[:15], 16)
 
 
 def _key(path: str | Path) -> str:
@@ -120,8 +133,9 @@ class DigestBook:
     """Digests of paths, each found once: from a trusted sidecar, from an input entry of
     another trusted sidecar (raw inputs have no sidecar of their own), or by hashing.
 
-    ``hashed`` and ``hashed_bytes`` count what had to be read; a table build at any
-    scale should read only small files. ``rehash=True`` ignores every sidecar.
+    ``hashed`` and ``hashed_bytes`` count what had to be read (``confirmed``: the
+    hashed paths whose bytes matched their sidecar, which is then re-stamped with
+    their current stat). ``rehash=True`` ignores every sidecar.
     """
 
     def __init__(self, rehash: bool = False) -> None:
@@ -130,6 +144,7 @@ class DigestBook:
         self._known: dict[str, dict[str, Any]] = {}  # input entries of sidecars read so far
         self.sidecars: dict[str, Digest] = {}
         self.hashed: list[str] = []
+        self.confirmed: list[str] = []
         self.hashed_bytes = 0
 
     def sidecar(self, path: str | Path) -> Digest | None:
@@ -161,11 +176,33 @@ class DigestBook:
             except FileNotFoundError:
                 pass
         if value is None:
+            stat = stat_key(key)
             value = content_hash(key)
             self.hashed.append(key)
-            self.hashed_bytes += stat_key(key)[0]
+            self.hashed_bytes += stat[0]
+            if not self.rehash:
+                self._confirm(key, value, stat)
         self._digests[key] = value
         return value
+
+    def _confirm(self, key: str, sha: str, stat: tuple[int, int]) -> None:
+        """Re-stamp the sidecar of ``key`` with ``stat`` if its recorded digest is ``sha``
+        (the same bytes, touched since); the stat is taken before hashing, so a write
+        during the hash leaves the sidecar untrusted."""
+        d = read_sidecar(key)
+        if d is None or d.sha256 != sha:
+            return
+        d.size, d.mtime_ns = stat
+        try:
+            from orbsfm.io.atomic import write_text
+
+            write_text(sidecar_path(key), d.to_json())
+        except OSError:  # a read-only folder: the next reader hashes again
+            return
+        self.confirmed.append(key)
+        self.sidecars[key] = d
+        for p, entry in d.inputs.items():
+            self._known.setdefault(_key(p), entry)
 
     def entry(self, path: str | Path) -> dict[str, Any]:
         """What a consumer records of an input: sha256, size and mtime_ns."""

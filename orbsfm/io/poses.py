@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,6 +17,9 @@ from orbsfm.io.atomic import write_text
 
 #: max |R^T R - I| accepted as a rotation; files printed with 6 decimals stay well inside.
 RIGID_TOLERANCE = 1e-3
+
+if TYPE_CHECKING:
+    from orbsfm.io.digests import Recording
 
 
 @dataclass(frozen=True)
@@ -95,8 +99,10 @@ def read_pose_file(path: str | Path) -> PoseFile:
     return PoseFile(frames, poses, path, width)
 
 
-def write_pose_file(path: str | Path, poses: np.ndarray, frames: np.ndarray | None = None) -> None:
-    """Write (N, 4, 4) or (N, 3, 4) poses atomically; 13 columns when ``frames`` is given."""
+def write_pose_file(path: str | Path, poses: np.ndarray, frames: np.ndarray | None = None,
+                    record: "Recording | None" = None) -> None:
+    """Write (N, 4, 4) or (N, 3, 4) poses atomically; 13 columns when ``frames`` is given;
+    with ``record``, its digest sidecar (:mod:`orbsfm.io.digests`)."""
     path = Path(path)
     poses = np.asarray(poses, dtype=np.float64)
     if poses.ndim != 3 or poses.shape[1:] not in ((4, 4), (3, 4)):
@@ -105,4 +111,4 @@ def write_pose_file(path: str | Path, poses: np.ndarray, frames: np.ndarray | No
     lines = (" ".join(f"{v:.9e}" for v in row) for row in flat)
     if frames is not None:
         lines = (f"{int(f)} {line}" for f, line in zip(frames, lines, strict=True))
-    write_text(path, "".join(line + "\n" for line in lines))
+    write_text(path, "".join(line + "\n" for line in lines), record)

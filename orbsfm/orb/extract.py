@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 from dataclasses import asdict
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -13,6 +14,9 @@ from orbsfm.io.atomic import atomic_directory
 from orbsfm.io.store import open_prepared
 from orbsfm.orb.params import OrbParams, orb_id
 from orbsfm.orb.store import OrbWriter, pack
+
+if TYPE_CHECKING:
+    from orbsfm.io.digests import Recording
 
 log = logging.getLogger(__name__)
 
@@ -54,8 +58,8 @@ def detect(detector, rgb: np.ndarray, mode: str) -> tuple[list, np.ndarray | Non
 
 
 def extract_sequence(prepared: str | Path, out: str | Path, params: OrbParams, *,
-                     block: int = 64, progress: bool = True) -> dict:
-    """Write the sparse ORB store of one prepared store.
+                     block: int = 64, progress: bool = True, record: "Recording | None" = None) -> dict:
+    """Write the sparse ORB store of one prepared store (with ``record``, its digest sidecar).
 
     Returns:
         summary: frames, mean and min keypoint count.
@@ -74,7 +78,7 @@ def extract_sequence(prepared: str | Path, out: str | Path, params: OrbParams, *
     n, k = len(src), params.nfeatures
     bar = tqdm(total=n, desc=f"orb {src.attrs['dataset']}/{src.attrs['sequence']}", unit="frame",
                disable=not progress, mininterval=1.0)
-    with atomic_directory(out) as tmp:
+    with atomic_directory(out, record) as tmp:
         writer = OrbWriter(tmp, n, k, block=block)
         for start in range(0, n, block):
             frames = src.rgb[start : start + block]  # one read call per block

@@ -81,7 +81,10 @@ def build_manifest(
 
 
 def write_manifest(out: str | Path, manifest: dict[str, Any], stores: dict[str, dict[str, Any]]) -> None:
-    """Write the manifest JSON atomically, with per-store frame counts."""
+    """Write the manifest JSON atomically, with per-store frame counts, and its digest sidecar
+    (made from the stores it lists)."""
+    from orbsfm.io.digests import Recording
+
     out = Path(out)
     missing = [n for n in manifest["train"] + manifest["val"] if n not in stores]
     if missing:
@@ -89,4 +92,4 @@ def write_manifest(out: str | Path, manifest: dict[str, Any], stores: dict[str, 
     manifest = {**manifest, "stores": stores,
                 "frames": {"train": sum(stores[n]["frames"] for n in manifest["train"]),
                            "val": sum(stores[n]["frames"] for n in manifest["val"])}}
-    write_text(out, json.dumps(manifest, indent=2) + "\n")
+    write_text(out, json.dumps(manifest, indent=2) + "\n", Recording("orbsfm manifest", [s["path"] for s in stores.values()]))

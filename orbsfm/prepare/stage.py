@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -20,6 +20,9 @@ from orbsfm.io.atomic import atomic_directory
 from orbsfm.io.images import read_rgb
 from orbsfm.io.sequence import MIN_FRAMES, SequenceSource
 from orbsfm.io.store import PreparedWriter
+
+if TYPE_CHECKING:
+    from orbsfm.io.digests import Recording
 
 log = logging.getLogger(__name__)
 
@@ -47,6 +50,7 @@ def prepare_sequence(
     compression: str = "none",
     selection: dict[str, Any] | None = None,
     progress: bool = True,
+    record: "Recording | None" = None,
 ) -> PrepareResult:
     """Write the prepared store of ``source``.
 
@@ -57,6 +61,8 @@ def prepare_sequence(
         keep: indices of frames to keep (static frames removed); all if None.
         compression: codec of the frame chunks (``none``, ``lz4``, ``zstd``).
         selection: how ``keep`` was chosen, recorded in the store.
+        record: leave the store's digest sidecar (:mod:`orbsfm.io.digests`), its
+            inputs the source's files.
     """
     # One function on purpose: read, resize, write and record provenance in one atomic
     # folder; the steps share the writer and the progress bar.
@@ -76,7 +82,7 @@ def prepare_sequence(
     native: tuple[int, int] | None = None
     bar = tqdm(total=len(keep), desc=f"prepare {source.dataset}/{source.name}", unit="frame",
                disable=not progress, mininterval=1.0)
-    with atomic_directory(out) as tmp:
+    with atomic_directory(out, record) as tmp:
         writer = PreparedWriter(tmp, len(keep), size, compression=compression)
         for i in keep:
             path = source.frames[int(i)]

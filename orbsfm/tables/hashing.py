@@ -7,6 +7,9 @@ import os
 from pathlib import Path
 
 CHUNK = 1 << 20
+#: Snakemake's mtime carrier inside directory() outputs, created and touched after each job:
+#: not content, so neither hashes nor stat fingerprints read it
+SNAKEMAKE_FLAG = ".snakemake_timestamp"
 
 
 def _file_digest(path: Path, h: "hashlib._Hash") -> None:
@@ -19,9 +22,10 @@ def content_hash(path: str | Path) -> str:
     """``sha256:<hex>`` of a file's bytes, or of a folder's files.
 
     A folder's hash covers every file below it (hidden ones included, links
-    followed), in sorted order of their relative paths, each as its path, its
-    size and its bytes: renaming, adding or removing a file changes it, and so
-    does any byte of any file. Modification times are not part of it.
+    followed; Snakemake's ``.snakemake_timestamp`` flag excepted), in sorted
+    order of their relative paths, each as its path, its size and its bytes:
+    renaming, adding or removing a file changes it, and so does any byte of any
+    file. Modification times are not part of it.
 
     Raises:
         FileNotFoundError: ``path`` does not exist.
@@ -36,7 +40,7 @@ def content_hash(path: str | Path) -> str:
     files = []
     for root, dirs, names in os.walk(p, followlinks=True):
         dirs.sort()
-        files += [Path(root, n) for n in names]
+        files += [Path(root, n) for n in names if n != SNAKEMAKE_FLAG]
     for f in sorted(files, key=lambda q: q.relative_to(p).as_posix()):
         rel = f.relative_to(p).as_posix().encode()
         h.update(len(rel).to_bytes(4, "little") + rel + f.stat().st_size.to_bytes(8, "little"))

@@ -11,7 +11,15 @@ chain is the one that actually produced the file, not the one the config
 would produce today. Artifacts shared by many rows (the training stores) are
 stored and hashed once: the file is a graph, ``rows`` point into it.
 
-``audit`` re-hashes every artifact and reports the first that changed.
+Digests come from the sidecars each command left beside its outputs
+(:mod:`orbsfm.io.digests`), trusted while size and modification time match:
+a table build reads no artifact's bytes, only those of small files without a
+sidecar (``rehash=True`` hashes everything, as before sidecars). Each
+artifact also keeps ``made_from``, the input digests its producer recorded.
+
+``audit`` re-hashes every artifact, checks each against the provenance file
+and each ``made_from`` digest against the input's bytes, and reports the
+first that does not hold.
 """
 
 from __future__ import annotations
@@ -26,6 +34,7 @@ from typing import Any, Mapping, Sequence
 import yaml
 
 from orbsfm.errors import InputError
+from orbsfm.io.digests import DigestBook
 from orbsfm.tables.hashing import content_hash
 
 FORMAT_VERSION = 1
@@ -40,6 +49,8 @@ class Artifact:
     sha256: str
     inputs: list[str] = field(default_factory=list)
     info: dict[str, Any] = field(default_factory=dict)
+    made_from: dict[str, str] = field(default_factory=dict)  # input path -> sha256, as its producer recorded
+    digest_from: str = "hashed"  # sidecar | input entry | confirmed | hashed: how the table build found sha256
 
 
 def _store_attrs(path: Path) -> dict[str, Any]:
@@ -57,19 +68,37 @@ def _h5_attrs(path: Path) -> dict[str, Any]:
 
 
 class ProvenanceGraph:
-    """Artifacts by path, each hashed once, and the table rows that point into them."""
+    """Artifacts by path, each digested once, and the table rows that point into them.
 
-    def __init__(self) -> None:
+    Args:
+        rehash: hash every artifact's bytes and ignore the digest sidecars.
+    """
+
+    def __init__(self, rehash: bool = False) -> None:
         self.artifacts: dict[str, Artifact] = {}
         self.rows: list[dict[str, Any]] = []
+        self.book = DigestBook(rehash=rehash)
 
     # ---- adding artifacts
+    def _learn(self, path: str | Path) -> None:
+        """Read ``path``'s sidecar before its inputs are added: raw inputs have none of their own."""
+        if str(path) not in self.artifacts:
+            self.book.sidecar(path)
+
     def _add(self, path: str | Path, kind: str, inputs: Sequence[str] = (), **info: Any) -> str:
         key = str(path)
         if key not in self.artifacts:
             if not Path(key).exists():
                 raise InputError(key, f"missing ({kind} named in a provenance chain)")
-            self.artifacts[key] = Artifact(key, kind, content_hash(key), list(inputs), dict(info))
+            n_hashed = len(self.book.hashed)
+            sha = self.book.digest(key)
+            side = self.book.sidecar(key)
+            if len(self.book.hashed) == n_hashed:
+                source = "sidecar" if side is not None else "input entry"
+            else:  # read here: "confirmed" when the bytes matched a sidecar that a touch had made stale
+                source = "confirmed" if key in self.book.confirmed else "hashed"
+            self.artifacts[key] = Artifact(key, kind, sha, list(inputs), dict(info),
+                                           side.input_digests() if side is not None else {}, source)
         return key
 
     def raw(self, path: str | Path) -> str:
@@ -79,6 +108,7 @@ class ProvenanceGraph:
         path = str(path)
         if path in self.artifacts:
             return path
+        self._learn(path)
         attrs = _store_attrs(Path(path))
         sources = attrs.get("provenance", {}).get("sources", {})
         inputs = [self.raw(p) for _, p in sorted(sources.items()) if p]
@@ -89,6 +119,7 @@ class ProvenanceGraph:
         path = str(path)
         if path in self.artifacts:
             return path
+        self._learn(path)
         attrs = _store_attrs(Path(path))
         inputs = [self.prepared_store(attrs["prepared_store"])] if attrs.get("prepared_store") else []
         return self._add(path, "orb_cache", inputs, orb_id=attrs.get("orb_id"), params=attrs.get("params"))
@@ -97,6 +128,7 @@ class ProvenanceGraph:
         path = str(path)
         if path in self.artifacts:
             return path
+        self._learn(path)
         cfg = yaml.safe_load(Path(path).read_text())
         if "imported" in cfg:  # released weights (orbsfm import-checkpoint): the chain ends at their files
             inputs = [self._add(cfg["imported"][k]["path"], "released_checkpoint") for k in ("pose", "disp")]
@@ -131,6 +163,7 @@ class ProvenanceGraph:
         record = Path(path).with_suffix(".h5")
         if not record.is_file():
             raise InputError(path, f"no HDF5 record beside the prediction ({record})")
+        self._learn(path)
         attrs = _h5_attrs(record)
         made_from = [self.checkpoint(attrs["checkpoint"]), self.prepared_store(attrs["store"])]
         if attrs.get("orb"):
@@ -156,6 +189,13 @@ class ProvenanceGraph:
 
     def metrics(self, path: str | Path, prediction: str, ground_truth: str) -> str:
         return self._add(path, "metrics", [prediction, ground_truth])
+
+    def digest_summary(self) -> dict[str, Any]:
+        """How the table build found its digests: counts by source and the bytes it hashed."""
+        by: dict[str, int] = {}
+        for a in self.artifacts.values():
+            by[a.digest_from] = by.get(a.digest_from, 0) + 1
+        return {"artifacts": len(self.artifacts), **by, "hashed_bytes": self.book.hashed_bytes}
 
     def facts(self, metrics: str | Path) -> dict[str, Any]:
         """Seed (of the training config) and code version (of the prediction's record) behind a metric file."""
@@ -187,7 +227,7 @@ class ProvenanceGraph:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "ProvenanceGraph":
         g = cls()
-        g.artifacts = {k: Artifact(**v) for k, v in data["artifacts"].items()}
+        g.artifacts = {k: Artifact(**v) for k, v in data["artifacts"].items()}  # files before sidecars lack made_from
         g.rows = list(data["rows"])
         return g
 
@@ -218,9 +258,10 @@ def library_versions() -> dict[str, str]:
 class Check:
     path: str
     kind: str
-    status: str  # ok | changed | missing
+    status: str  # ok | changed | missing | unchained
     depth: int
     repeated: bool
+    why: str = ""
 
 
 @dataclass
@@ -241,17 +282,50 @@ class AuditResult:
 
 
 def audit(data: Mapping[str, Any]) -> AuditResult:
-    """Re-hash every artifact of a provenance file and print the chains as a tree."""
+    """Re-hash every artifact of a provenance file and print the chains as a tree.
+
+    An artifact fails as ``changed`` when its bytes differ from the provenance
+    file's digest, ``missing`` when it is gone, and ``unchained`` when its bytes
+    differ from the digest that an artifact made from it recorded (its
+    producer's sidecar said so at the time): a sidecar edited to match tampered
+    bytes lets a table be rebuilt over them, but not the chain below it.
+    """
+    import os
+
     graph = ProvenanceGraph.from_dict(data)
+    hashes: dict[str, str | None] = {}
+
+    def current(path: str) -> str | None:
+        if path not in hashes:
+            hashes[path] = content_hash(path) if Path(path).exists() else None
+        return hashes[path]
+
+    by_norm = {os.path.normpath(k): k for k in graph.artifacts}
+    expected: dict[str, list[tuple[str, str]]] = {}  # input -> [(consumer, digest it recorded)]
+    for consumer, art in graph.artifacts.items():
+        for inp, sha in art.made_from.items():
+            key = by_norm.get(os.path.normpath(inp))
+            if key is not None:
+                expected.setdefault(key, []).append((consumer, sha))
     status: dict[str, str] = {}
+    reasons: dict[str, str] = {}
 
     def check(path: str) -> str:
         if path not in status:
             art = graph.artifacts[path]
-            if not Path(path).exists():
+            now = current(path)
+            if now is None:
                 status[path] = "missing"
+            elif now != art.sha256:
+                status[path] = "changed"
             else:
-                status[path] = "ok" if content_hash(path) == art.sha256 else "changed"
+                status[path] = "ok"
+                for consumer, sha in expected.get(path, []):
+                    if sha != now:
+                        status[path] = "unchained"
+                        reasons[path] = (f"{consumer} was made from other bytes ({sha[:19]}...); "
+                                         f"these hash to {now[:19]}...")
+                        break
         return status[path]
 
     tables = {}
@@ -269,7 +343,7 @@ def audit(data: Mapping[str, Any]) -> AuditResult:
         extra = f" [orb_id {art.info['orb_id']}]" if art.info.get("orb_id") else ""
         mark = "ok" if s == "ok" else s.upper()
         lines.append(f"{prefix}{branch}{art.kind}: {path}{extra}  {mark}" + ("  (as above)" if repeated else ""))
-        checks.append(Check(path, art.kind, s, depth, repeated))
+        checks.append(Check(path, art.kind, s, depth, repeated, reasons.get(path, "")))
         if repeated:
             return
         shown.add(path)
@@ -288,10 +362,12 @@ def provenance_path(table_csv: str | Path) -> Path:
     return p.with_name(p.name.removesuffix(".csv") + ".provenance.json")
 
 
-def trace(spec) -> ProvenanceGraph:
-    """The provenance graph of every cell of a table (:class:`orbsfm.tables.spec.TableSpec`)."""
-    graph = ProvenanceGraph()
+def trace(spec, rehash: bool = False) -> ProvenanceGraph:
+    """The provenance graph of every cell of a table (:class:`orbsfm.tables.spec.TableSpec`);
+    ``rehash``: hash every artifact instead of reading the digest sidecars."""
+    graph = ProvenanceGraph(rehash=rehash)
     for cell in spec.cells:
+        graph._learn(cell["metrics"])
         kind = cell.get("kind", "model")
         if kind == "model":
             pred = graph.prediction(cell["prediction"])

@@ -3,17 +3,21 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from orbsfm.errors import InputError
 from orbsfm.io.atomic import atomic_path
 
+if TYPE_CHECKING:
+    from orbsfm.io.digests import Recording
 
-def save_checkpoint(path: str | Path, state: dict[str, Any]) -> None:
-    """torch.save to a temporary sibling, then rename: a kill never leaves half a file."""
+
+def save_checkpoint(path: str | Path, state: dict[str, Any], record: "Recording | None" = None) -> None:
+    """torch.save to a temporary sibling, then rename: a kill never leaves half a file
+    (with ``record``, its digest sidecar beside it: :mod:`orbsfm.io.digests`)."""
     import torch
 
-    with atomic_path(path) as tmp:
+    with atomic_path(path, record) as tmp:
         torch.save(state, tmp)
 
 
