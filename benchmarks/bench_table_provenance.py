@@ -1,6 +1,6 @@
 """Table build and audit time against the bytes in the provenance chains (docs/BENCHMARKS.md).
 
-    .venv/bin/python benchmarks/bench_table_provenance.py [--frames 100 400 1600] [--keep DIR]
+    .venv/bin/python benchmarks/bench_table_provenance.py [--frames 250 1000 4000] [--keep DIR]
 
 For each size, a copy of the repository's workflow runs the tiny test world
 (`.test/config/config.yaml`) with its KITTI-raw training drives rendered and
@@ -8,7 +8,9 @@ prepared at 832x256, ``frames`` frames in all, through Table I (two 1-step
 trainings, one test sequence). Then, in the same workspace and one after the
 other:
 
-- ``orbsfm table`` as the workflow runs it (digests from the sidecars),
+- ``orbsfm table`` as the workflow runs it (digests from the sidecars), three
+  times, the fastest kept (the DAG's own first build, which also confirms what
+  no job read since Snakemake touched it, is reported from its log),
 - the same with ``--rehash`` (every artifact hashed: the behaviour before
   sidecars, the baseline),
 - ``orbsfm audit`` (every artifact re-hashed and every recorded input digest
@@ -26,6 +28,7 @@ import argparse
 import json
 import os
 import platform
+import shlex
 import shutil
 import subprocess
 import sys
@@ -52,6 +55,14 @@ def _chain_files(prov: dict) -> list[Path]:
     return files
 
 
+def _table_command(work: Path, env: dict[str, str]) -> list[str]:
+    """The table rule's own command line, as Snakemake would run it now."""
+    out = subprocess.run(["snakemake", "--cores", "1", "--configfile", "bench.yaml", "-n", "-p", "-f",
+                          "results/table1.csv"], cwd=work, env=env, capture_output=True, text=True, check=True).stdout
+    line = next(line for line in out.splitlines() if line.lstrip().startswith("orbsfm table"))
+    return shlex.split(line.split(" > ", 1)[0])
+
+
 def one_size(frames: int, work: Path) -> dict:
     bin_dir = Path(sys.executable).parent
     env = {**os.environ, "PATH": f"{bin_dir}{os.pathsep}{os.environ['PATH']}", "OMP_NUM_THREADS": "1"}
@@ -59,45 +70,37 @@ def one_size(frames: int, work: Path) -> dict:
         ".git", ".venv", "data", "prepared", "orb", "models", "predictions", "metrics", "groundtruth",
         "results", "logs", ".snakemake", "__pycache__"))
     cfg = yaml.safe_load((REPO / ".test" / "config" / "config.yaml").read_text())
-    drives = cfg["synthetic"]["kitti_raw"]["drives"]
     cfg["synthetic"]["native_size"] = [832, 256]
-    cfg["synthetic"]["kitti_raw"]["frames"] = frames // len(drives)
+    cfg["synthetic"]["kitti_raw"]["frames"] = frames // 2  # drives 0001 and 0005 (0002 is an Eigen test drive)
     cfg["datasets"]["kitti_raw"]["cameras"] = ["02"]
     cfg["prepare"] = {"width": 832, "height": 256, "interpolation": "area"}
-    cfg["orb"]["nlevels"] = 8
     cfg["training"]["defaults"].update(iterations=1, batch_size=1, val_every=1, val_snippets=1)
     (work / "bench.yaml").write_text(yaml.safe_dump(cfg))
     t_dag = _run(["snakemake", "--cores", "2", "--configfile", "bench.yaml", "results/table1.csv"], work, env)
-    config_json = None
-    log = (work / "logs" / "tables" / "table1.log")
-    smk = [line for line in subprocess.run(
-        ["snakemake", "--cores", "1", "--configfile", "bench.yaml", "results/table1.csv", "--forcerun", "table",
-         "-n", "-p"], cwd=work, env=env, capture_output=True, text=True, check=True).stdout.splitlines()
-        if "orbsfm table" in line]
-    config_json = smk[0].split("orbsfm table", 1)[1]
-    table = ["orbsfm", "table"] + __import__("shlex").split(config_json.split(">", 1)[0])
+    in_dag = [line for line in (work / "logs" / "tables" / "table1.log").read_text().splitlines()
+              if line.startswith("provenance:")]
+    table = _table_command(work, env)
     prov = json.loads((work / "results" / "table1.provenance.json").read_text())
     files = _chain_files(prov)
     total = sum(f.stat().st_size for f in files)
     t_table = min(_run(table, work, env) for _ in range(3))
     t_rehash = min(_run(table + ["--rehash"], work, env) for _ in range(3))
     t_audit = _run(["orbsfm", "audit", "results/table1.csv", "--quiet-tree"], work, env)
-    listing = work / "files.txt"
-    listing.write_text("\0".join(str(f) for f in files))
+    (work / "files.txt").write_text("\0".join(str(f) for f in files))
     t_cat = _run(["sh", "-c", "xargs -0 cat < files.txt > /dev/null"], work, env)
     t_sha = _run(["sh", "-c", "xargs -0 sha256sum < files.txt > /dev/null"], work, env)
-    del log
+    prepared = sum(f.stat().st_size for f in (work / "prepared").rglob("*") if f.is_file())
     return {"frames_832x256": frames, "artifacts": len(prov["artifacts"]), "files": len(files),
-            "bytes": total, "gb": round(total / 1e9, 3), "dag_s": round(t_dag, 1),
+            "prepared_gb": round(prepared / 1e9, 3), "chain_gb": round(total / 1e9, 3), "dag_s": round(t_dag, 1),
             "table_s": round(t_table, 2), "table_rehash_s": round(t_rehash, 2),
             "speed_up": round(t_rehash / t_table, 1), "audit_s": round(t_audit, 2),
             "audit_mb_s": round(total / 1e6 / t_audit), "cat_mb_s": round(total / 1e6 / t_cat),
-            "sha256sum_mb_s": round(total / 1e6 / t_sha)}
+            "sha256sum_mb_s": round(total / 1e6 / t_sha), "first_build": in_dag[-1] if in_dag else None}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--frames", type=int, nargs="+", default=[100, 400, 1600])
+    ap.add_argument("--frames", type=int, nargs="+", default=[250, 1000, 4000])
     ap.add_argument("--keep", type=Path, help="leave the workspaces under this folder")
     args = ap.parse_args()
     print(json.dumps({"machine": f"{platform.machine()}, {os.cpu_count()} cores", "python": sys.version.split()[0]}))
