@@ -43,24 +43,26 @@ REPO = Path(__file__).resolve().parents[1]
 
 def _run(cmd: list[str], cwd: Path, env: dict[str, str]) -> float:
     t = time.perf_counter()
-    subprocess.run(cmd, cwd=cwd, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    res = subprocess.run(cmd, cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if res.returncode:
+        raise SystemExit(f"{cmd} failed in {cwd}:\n{res.stderr[-3000:]}")
     return time.perf_counter() - t
 
 
-def _chain_files(prov: dict) -> list[Path]:
+def _chain_files(prov: dict, work: Path) -> list[Path]:
     files: list[Path] = []
     for p in prov["artifacts"]:
-        q = Path(p)
+        q = work / p
         files += [f for f in q.rglob("*") if f.is_file()] if q.is_dir() else [q]
     return files
 
 
 def _table_command(work: Path, env: dict[str, str]) -> list[str]:
     """The table rule's own command line, as Snakemake would run it now."""
-    out = subprocess.run(["snakemake", "--cores", "1", "--configfile", "bench.yaml", "-n", "-p", "-f",
-                          "results/table1.csv"], cwd=work, env=env, capture_output=True, text=True, check=True).stdout
-    line = next(line for line in out.splitlines() if line.lstrip().startswith("orbsfm table"))
-    return shlex.split(line.split(" > ", 1)[0])
+    out = subprocess.run(["snakemake", "results/table1.csv", "--cores", "1", "-n", "-p", "-f",
+                          "--configfile", "bench.yaml"], cwd=work, env=env, capture_output=True, text=True, check=True).stdout
+    line = next(line for line in out.splitlines() if "orbsfm table --config" in line)
+    return shlex.split(line[line.index("orbsfm table"):].split(" > ", 1)[0])
 
 
 def one_size(frames: int, work: Path) -> dict:
@@ -76,12 +78,12 @@ def one_size(frames: int, work: Path) -> dict:
     cfg["prepare"] = {"width": 832, "height": 256, "interpolation": "area"}
     cfg["training"]["defaults"].update(iterations=1, batch_size=1, val_every=1, val_snippets=1)
     (work / "bench.yaml").write_text(yaml.safe_dump(cfg))
-    t_dag = _run(["snakemake", "--cores", "2", "--configfile", "bench.yaml", "results/table1.csv"], work, env)
+    t_dag = _run(["snakemake", "results/table1.csv", "--cores", "2", "--configfile", "bench.yaml"], work, env)
     in_dag = [line for line in (work / "logs" / "tables" / "table1.log").read_text().splitlines()
               if line.startswith("provenance:")]
     table = _table_command(work, env)
     prov = json.loads((work / "results" / "table1.provenance.json").read_text())
-    files = _chain_files(prov)
+    files = _chain_files(prov, work)
     total = sum(f.stat().st_size for f in files)
     t_table = min(_run(table, work, env) for _ in range(3))
     t_rehash = min(_run(table + ["--rehash"], work, env) for _ in range(3))
