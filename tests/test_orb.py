@@ -240,3 +240,36 @@ def test_uint8_maps_are_255_times_the_float_map(flag):
     f = densify(xy, desc, resp, count, 31, 31, flag_value=flag)
     u = densify(xy, desc, resp, count, 31, 31, flag_value=flag, dtype=torch.uint8)
     assert u.dtype == torch.uint8 and torch.equal(u.float() / 255, f)
+
+
+def test_frames_read_from_the_chunk_files_equal_zarrs_and_compressed_stores_go_through_zarr(tmp_path):
+    from orbsfm.io.store import PreparedWriter, open_prepared
+
+    rng = np.random.default_rng(0)
+    frames = rng.integers(0, 256, (7, 16, 24, 3), dtype=np.uint8)
+    for compression in ("none", "lz4"):
+        out = tmp_path / f"{compression}.zarr"
+        w = PreparedWriter(out, 7, (24, 16), block=3, compression=compression)
+        for f in frames:
+            w.append(f)
+        w.finish(K=np.eye(3), frame_ids=np.arange(7), timestamps=np.arange(7.0), poses=None, attrs={})
+        p = open_prepared(out)
+        assert (p._chunk_files() is not None) == (compression == "none")
+        for a, b in ((0, 7), (2, 5), (6, 9), (5, 5)):
+            got = p.frames(a, b)
+            assert got.dtype == np.uint8 and np.array_equal(got, p.rgb[a:b]) and np.array_equal(got, frames[a:b])
+
+
+def test_packing_keeps_every_field_as_cv2_gives_it():
+    import cv2
+
+    from orbsfm.orb.store import RECORD, pack
+
+    kps = [cv2.KeyPoint(1.5, 2.25, 31, 12.5, 0.001234567, 2), cv2.KeyPoint(100.0, 7.0, 31, 359.9, 3.5e-5, 0)]
+    des = np.arange(64, dtype=np.uint8).reshape(2, 32)
+    rec, n = pack(kps, des, 4)
+    r = rec.view(RECORD).reshape(4)
+    assert n == 2 and r["x"].tolist()[:2] == [1.5, 100.0] and r["y"].tolist()[:2] == [2.25, 7.0]
+    assert r["response"][:2].tolist() == [np.float32(kp.response) for kp in kps]
+    assert r["angle"][:2].tolist() == [np.float32(kp.angle) for kp in kps] and r["octave"].tolist() == [2, 0, 0, 0]
+    assert (r["descriptor"][:2] == des).all() and not r["descriptor"][2:].any()

@@ -107,7 +107,7 @@ class SnippetDataset(_Base):
         seq, start = self.locate(index)
         prep, orb = self._stores(seq)
         stop = start + self.length
-        rgb = torch.from_numpy(prep.rgb[start:stop]).permute(0, 3, 1, 2).float().div_(255.0)
+        rgb = torch.from_numpy(prep.frames(start, stop)).permute(0, 3, 1, 2).float().div_(255.0)
         sample: dict[str, Any] = {
             "rgb": rgb,
             "K": torch.from_numpy(prep.K.astype(np.float32)),

@@ -11,7 +11,7 @@ Layout of ``prepared/{dataset}/{sequence}.zarr``:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -95,6 +95,7 @@ class PreparedSequence:
     timestamps: np.ndarray
     poses: np.ndarray | None
     attrs: dict[str, Any]
+    _files: Any = field(default=False, init=False, repr=False, compare=False)  # False: not looked at yet
 
     def __len__(self) -> int:
         return int(self.rgb.shape[0])
@@ -103,6 +104,50 @@ class PreparedSequence:
     def size(self) -> tuple[int, int]:
         """(width, height) of the stored frames."""
         return int(self.rgb.shape[2]), int(self.rgb.shape[1])
+
+    def frames(self, start: int, stop: int) -> np.ndarray:
+        """Frames ``start`` .. ``stop - 1``: (n, H, W, 3) uint8, the bytes ``rgb[start:stop]`` gives.
+
+        An uncompressed store on a local disk (the default) is read straight from its
+        chunk files, one frame a file as the Zarr v3 layout names them: zarr-python
+        spends about 0.4 ms a chunk in Python, ten times the read itself (BENCHMARKS,
+        ORB extraction). Any other store is read through zarr.
+        """
+        n = len(self)
+        start, stop = max(0, start), min(stop, n)
+        files = self._chunk_files()
+        if files is None or stop <= start:
+            return self.rgb[start:stop]
+        _, h, w, c = self.rgb.shape
+        out = np.empty((stop - start, h, w, c), dtype=np.uint8)
+        try:
+            for i in range(start, stop):
+                with open(files(i), "rb") as f:
+                    if f.readinto(memoryview(out[i - start]).cast("B")) != h * w * c:
+                        raise OSError("short chunk")
+        except OSError:  # a chunk zarr would fill or read otherwise: let zarr decide
+            return self.rgb[start:stop]
+        return out
+
+    def _chunk_files(self):
+        """A function frame -> chunk file path, when the frames may be read as raw files; else None."""
+        if self._files is False:
+            self._files = None
+            try:
+                from zarr.codecs import BytesCodec
+                from zarr.storage import LocalStore
+
+                meta, store = self.rgb.metadata, self.rgb.store
+                _, h, w, c = self.rgb.shape
+                if (isinstance(store, LocalStore) and self.rgb.dtype == np.uint8
+                        and tuple(self.rgb.chunks) == (1, h, w, c)
+                        and len(meta.codecs) == 1 and isinstance(meta.codecs[0], BytesCodec)):
+                    root = Path(str(store.root)) / self.rgb.path
+                    key = meta.chunk_key_encoding.encode_chunk_key
+                    self._files = lambda i: root / key((i, 0, 0, 0))
+            except (ImportError, AttributeError):  # another zarr layout: read through zarr
+                self._files = None
+        return self._files
 
 
 def open_complete_group(path: Path, what: str):

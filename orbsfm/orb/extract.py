@@ -81,7 +81,7 @@ def extract_sequence(prepared: str | Path, out: str | Path, params: OrbParams, *
     with atomic_directory(out, record) as tmp:
         writer = OrbWriter(tmp, n, k, block=block)
         for start in range(0, n, block):
-            frames = src.rgb[start : start + block]  # one read call per block
+            frames = src.frames(start, start + block)  # one read call per block
             for rgb in frames:
                 kps, des = detect(detector, rgb, params.gray)
                 writer.append(*pack(kps, des, k))

@@ -16,6 +16,7 @@ overhead off the write path, and lz4 makes the zero padding nearly free.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from operator import attrgetter
 from pathlib import Path
 from typing import Any
 
@@ -61,8 +62,8 @@ def pack(keypoints: list, descriptors: np.ndarray | None, k: int) -> tuple[np.nd
     if n:
         xy = cv2.KeyPoint_convert(keypoints)  # (n, 2) float32, in C++
         rec["x"][:n], rec["y"][:n] = xy[:, 0], xy[:, 1]
-        rao = np.array([(kp.response, kp.angle, kp.octave) for kp in keypoints], dtype=np.float64)
-        rec["response"][:n], rec["angle"][:n], rec["octave"][:n] = rao[:, 0], rao[:, 1], rao[:, 2]
+        for field_, dtype in (("response", np.float32), ("angle", np.float32), ("octave", np.int8)):
+            rec[field_][:n] = np.fromiter(map(attrgetter(field_), keypoints), dtype, n)  # 2.7x a list of tuples
         rec["descriptor"][:n] = descriptors
     return rec.view(np.uint8).reshape(k, RECORD_BYTES), n
 
