@@ -63,7 +63,8 @@ def main() -> None:
 
     from orbsfm.data.snippets import SnippetDataset
     from orbsfm.io.kitti_odometry import read_sequence
-    from orbsfm.io.store import PreparedWriter, atomic_directory, open_prepared
+    from orbsfm.io.atomic import atomic_directory
+    from orbsfm.io.store import PreparedWriter, open_prepared
     from orbsfm.orb.dense import densify
     from orbsfm.orb.extract import extract_sequence, make_detector
     from orbsfm.orb.params import OrbParams

@@ -41,7 +41,7 @@ def main() -> None:
         n = len(src)
         ms = lambda t0: (time.perf_counter() - t0) / n * 1e3
         t = time.perf_counter()
-        frames = src.rgb[:]
+        frames = src.frames(0, n)
         read = ms(t)
         frames[0].tofile(tmp / "raw.bin")
         t = time.perf_counter()

@@ -82,3 +82,23 @@ def test_a_set_of_files_appears_together_or_not_at_all(tmp_path):
         write_texts({a: "new csv", b: 3})  # the second file fails: neither is replaced
     assert (a.read_text(), b.read_text()) == ("csv", "md")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv", "t.md"]
+
+
+def test_a_terminated_command_removes_its_temporary_and_leaves_no_output(tmp_path):
+    """SIGTERM (what scancel sends first) reaches the atomic writer as an exception."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out.txt"
+    code = ("import sys, time; from orbsfm.cli.main import _terminated; import signal; "
+            "signal.signal(signal.SIGTERM, _terminated); from orbsfm.io.atomic import atomic_path\n"
+            f"with atomic_path({str(out)!r}) as tmp:\n"
+            "    tmp.write_text('half'); print('writing', flush=True); time.sleep(60)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "writing"
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=30) == 143
+    time.sleep(0.1)
+    assert list(tmp_path.iterdir()) == []

@@ -273,3 +273,24 @@ def test_packing_keeps_every_field_as_cv2_gives_it():
     assert r["response"][:2].tolist() == [np.float32(kp.response) for kp in kps]
     assert r["angle"][:2].tolist() == [np.float32(kp.angle) for kp in kps] and r["octave"].tolist() == [2, 0, 0, 0]
     assert (r["descriptor"][:2] == des).all() and not r["descriptor"][2:].any()
+
+
+@pytest.mark.parametrize("n", [8, 13, 64, 70])
+def test_orb_records_written_as_chunk_files_are_the_bytes_zarr_writes(tmp_path, n):
+    from orbsfm.orb.store import RECORD_BYTES, OrbWriter
+
+    rng = np.random.default_rng(n)
+    frames = [(np.where(rng.random((50, RECORD_BYTES)) < 0.6, rng.integers(0, 256, (50, RECORD_BYTES)), 0)
+               .astype(np.uint8), int(rng.integers(0, 50))) for _ in range(n)]
+    stores = {}
+    for direct in (True, False):
+        w = OrbWriter(tmp_path / f"{direct}.zarr", n, 50, block=16, direct=direct)
+        assert (w._chunk_file is not None) == direct
+        for rec, count in frames:
+            w.append(rec, count)
+        w.finish({"x": 1})
+        stores[direct] = tmp_path / f"{direct}.zarr"
+    files = sorted(p.relative_to(stores[False]) for p in stores[False].rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(stores[True]) for p in stores[True].rglob("*") if p.is_file())
+    for f in files:
+        assert (stores[True] / f).read_bytes() == (stores[False] / f).read_bytes(), f

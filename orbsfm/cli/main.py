@@ -240,9 +240,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminated(signum: int, frame) -> None:
+    """SIGTERM (scancel, a preempted job, Snakemake stopping) as an exception: the atomic
+    writers then remove their temporaries, and the exit status is the shell's 128 + 15."""
+    raise SystemExit(128 + signum)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    import signal
+
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    if threading_main():
+        signal.signal(signal.SIGTERM, _terminated)
     from orbsfm.errors import OrbsfmError
 
     try:
@@ -254,6 +264,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         where = f"{e.filename} -> {e.filename2}" if e.filename2 else e.filename
         return _fail(args.command, f"{where}: {e.strerror or e}")
+
+
+def threading_main() -> bool:
+    """Whether this is the main thread (the only one that may set a signal handler)."""
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
 
 
 def _fail(command: str, message: str) -> int:

@@ -105,8 +105,12 @@ class PreparedSequence:
         """(width, height) of the stored frames."""
         return int(self.rgb.shape[2]), int(self.rgb.shape[1])
 
-    def frames(self, start: int, stop: int) -> np.ndarray:
+    def frames(self, start: int, stop: int, out: np.ndarray | None = None) -> np.ndarray:
         """Frames ``start`` .. ``stop - 1``: (n, H, W, 3) uint8, the bytes ``rgb[start:stop]`` gives.
+
+        ``out``: a (m >= n, H, W, 3) uint8 buffer to read into (its first n frames are
+        returned); a reader of many blocks saves the page faults of fresh memory, as
+        much time as the read itself.
 
         An uncompressed store on a local disk (the default) is read straight from its
         chunk files, one frame a file as the Zarr v3 layout names them: zarr-python
@@ -119,7 +123,9 @@ class PreparedSequence:
         if files is None or stop <= start:
             return self.rgb[start:stop]
         _, h, w, c = self.rgb.shape
-        out = np.empty((stop - start, h, w, c), dtype=np.uint8)
+        if out is None or out.shape[0] < stop - start or out.shape[1:] != (h, w, c) or out.dtype != np.uint8:
+            out = np.empty((stop - start, h, w, c), dtype=np.uint8)
+        out = out[: stop - start]
         try:
             for i in range(start, stop):
                 with open(files(i), "rb") as f:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -78,14 +79,32 @@ def extract_sequence(prepared: str | Path, out: str | Path, params: OrbParams, *
     n, k = len(src), params.nfeatures
     bar = tqdm(total=n, desc=f"orb {src.attrs['dataset']}/{src.attrs['sequence']}", unit="frame",
                disable=not progress, mininterval=1.0)
-    with atomic_directory(out, record) as tmp:
+    def store(found: list) -> None:  # the writer thread: pack a block's keypoints and write them
+        for kps, des in found:
+            writer.append(*pack(kps, des, k))
+
+    # ORB runs in OpenCV with the GIL released: while this thread detects block i, one thread
+    # reads block i + 1 (into the other of two buffers) and one packs and writes block i - 1
+    starts = list(range(0, n, block))
+    with (atomic_directory(out, record) as tmp, ThreadPoolExecutor(max_workers=1) as reader,
+          ThreadPoolExecutor(max_workers=1) as storer):
         writer = OrbWriter(tmp, n, k, block=block)
-        for start in range(0, n, block):
-            frames = src.frames(start, start + block)  # one read call per block
+        buffers: list = [None, None]
+        nxt = reader.submit(src.frames, 0, block)
+        pending = None
+        for i, start in enumerate(starts):
+            frames = buffers[i % 2] = nxt.result()
+            if i + 1 < len(starts):
+                nxt = reader.submit(src.frames, starts[i + 1], starts[i + 1] + block, buffers[(i + 1) % 2])
+            found = []
             for rgb in frames:
-                kps, des = detect(detector, rgb, params.gray)
-                writer.append(*pack(kps, des, k))
+                found.append(detect(detector, rgb, params.gray))
                 bar.update(1)
+            if pending is not None:
+                pending.result()  # the writer's error, if any, surfaces here
+            pending = storer.submit(store, found)
+        if pending is not None:
+            pending.result()
         bar.close()
         prov = src.attrs.get("provenance", {})
         writer.finish({

@@ -85,7 +85,7 @@ def unpack(records: np.ndarray, count: np.ndarray) -> OrbFrames:
 class OrbWriter:
     """Fill an ORB store frame by frame (inside ``atomic_directory``)."""
 
-    def __init__(self, path: Path, n: int, k: int, block: int = 64) -> None:
+    def __init__(self, path: Path, n: int, k: int, block: int = 64, direct: bool = True) -> None:
         import zarr
         from zarr.codecs import BloscCodec
 
@@ -98,9 +98,31 @@ class OrbWriter:
                                                compressors=BloscCodec(cname="lz4", clevel=5, shuffle="noshuffle"),
                                                config={"write_empty_chunks": True})
         self.count = np.zeros(n, dtype=np.int32)
+        if block % CHUNK_FRAMES:
+            raise InvalidValueError(f"block must be a multiple of {CHUNK_FRAMES} frames, got {block}")
         self.k, self.n, self.block = k, n, block
         self._buf: list[np.ndarray] = []
         self._next = 0
+        self._chunk_file = self._direct_chunks() if direct else None
+
+    def _direct_chunks(self):
+        """chunk index -> file, when the records' chunks may be written as files (a local store,
+        the layout created above); else None. zarr-python spends about 1 ms a chunk in Python,
+        five times the lz4 encoding itself; the bytes are the ones zarr writes (tested)."""
+        from zarr.codecs import BloscCodec, BytesCodec
+        from zarr.storage import LocalStore
+
+        meta, store = self.records.metadata, self.records.store
+        codecs = meta.codecs
+        if not (isinstance(store, LocalStore) and len(codecs) == 2 and isinstance(codecs[0], BytesCodec)
+                and isinstance(codecs[1], BloscCodec)):
+            return None
+        import numcodecs
+
+        self._blosc = numcodecs.Blosc(cname="lz4", clevel=5, shuffle=numcodecs.Blosc.NOSHUFFLE, blocksize=0)
+        root = Path(str(store.root)) / self.records.path
+        key = meta.chunk_key_encoding.encode_chunk_key
+        return lambda i: root / key((i, 0, 0))
 
     def append(self, records: np.ndarray, count: int) -> None:
         self.count[self._next + len(self._buf)] = count
@@ -109,10 +131,21 @@ class OrbWriter:
             self._flush()
 
     def _flush(self) -> None:
-        if self._buf:
-            self.records[self._next : self._next + len(self._buf)] = np.stack(self._buf)
-            self._next += len(self._buf)
-            self._buf = []
+        if not self._buf:
+            return
+        block = np.stack(self._buf)
+        if self._chunk_file is None:
+            self.records[self._next : self._next + len(self._buf)] = block
+        else:  # every flush but the last starts and ends on chunk boundaries
+            for j in range(0, len(block), CHUNK_FRAMES):
+                chunk = block[j : j + CHUNK_FRAMES]
+                if len(chunk) < CHUNK_FRAMES:  # the last chunk is stored whole, padded with zeros
+                    chunk = np.concatenate([chunk, np.zeros((CHUNK_FRAMES - len(chunk), *chunk.shape[1:]), np.uint8)])
+                path = self._chunk_file((self._next + j) // CHUNK_FRAMES)
+                path.parent.mkdir(parents=True, exist_ok=True)
+                path.write_bytes(self._blosc.encode(np.ascontiguousarray(chunk)))
+        self._next += len(self._buf)
+        self._buf = []
 
     def finish(self, attrs: dict[str, Any]) -> None:
         self._flush()
