@@ -3,14 +3,24 @@ PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+# Snakemake with its SLURM executor, for `--profile profiles/slurm` (requirements-slurm.lock)
+SLURM_VENV  := .venv-slurm
+SLURM_STAMP := $(SLURM_VENV)/.installed
 CORES  ?= all
 export ORBSFM_REFERENCE_DIR ?= $(abspath ../shared/reference)
 # rules call `orbsfm`: the venv's bin comes first, activated or not
 export PATH := $(abspath $(BIN)):$(PATH)
 
-.PHONY: venv demo all test test-fast lint bench clean
+.PHONY: venv slurm-venv demo all test test-fast lint bench clean
 
 venv: $(STAMP)
+
+slurm-venv: $(SLURM_STAMP)
+
+$(SLURM_STAMP): requirements-slurm.lock
+	test -x $(SLURM_VENV)/bin/python || $(PYTHON) -m venv $(SLURM_VENV)
+	$(SLURM_VENV)/bin/pip install --quiet --disable-pip-version-check -r requirements-slurm.lock
+	touch $(SLURM_STAMP)
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -37,8 +47,9 @@ all: $(STAMP)
 	$(BIN)/snakemake --report results/report.html
 
 # Two workers, one test file each at a time: the end-to-end workflow file runs on
-# one while the unit tests share the other.
-test: $(STAMP)
+# one while the unit tests share the other. The SLURM test starts a one-node
+# cluster (tests/cluster/slurm_up.sh; root, apt-get) and runs the runner venv.
+test: $(STAMP) $(SLURM_STAMP)
 	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 test-fast: $(STAMP)

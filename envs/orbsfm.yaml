@@ -14,6 +14,7 @@ dependencies:
       - opencv-python-headless==4.12.0.88
       - numpy==2.2.6
       - zarr==3.1.6
+      - numcodecs==0.16.6
       - h5py==3.16.0
       - pykitti==0.3.1
       - tqdm==4.70.1

@@ -28,8 +28,9 @@ install() {
     fi
     log "installing slurm-wlm and munge (apt-get)"
     export DEBIAN_FRONTEND=noninteractive
-    apt-get update -qq >/dev/null
-    apt-get install -y -qq --no-install-recommends slurm-wlm munge >/dev/null
+    # exit 3: the packages cannot be installed here (the test skips, saying why)
+    apt-get update -qq >/dev/null || { log "apt-get update failed"; exit 3; }
+    apt-get install -y -qq --no-install-recommends slurm-wlm munge >/dev/null || { log "apt-get install failed"; exit 3; }
 }
 
 start_munge() {
@@ -98,10 +99,13 @@ start() {
     install
     start_munge
     stop_daemons 2>/dev/null || true
+    # a test cluster left by an earlier run (another DIR) holds the ports: stop it too
+    pkill -f "^slurm(ctld|d) -f .*/slurm.conf" 2>/dev/null && sleep 1 || true
     write_conf
     export SLURM_CONF=$conf
     slurmctld -f "$conf" -i
     slurmd -f "$conf"
+    log "slurmctld and slurmd started (logs in $dir/log)"
     for _ in $(seq 150); do
         if sinfo -h -o '%T' 2>/dev/null | grep -qx idle; then
             log "node idle; export SLURM_CONF=$conf"

@@ -1,0 +1,192 @@
+"""The workflow through Snakemake's SLURM executor on a real one-node SLURM cluster.
+
+``tests/cluster/slurm_up.sh`` installs slurm-wlm and munge (apt-get) when they
+are missing, starts munged, slurmctld and slurmd, and stops them at the end.
+The runner is ``.venv-slurm`` (``make slurm-venv``: Snakemake and
+snakemake-executor-plugin-slurm 2.8.0, pinned in requirements-slurm.lock); the
+jobs' ``orbsfm`` commands come from the test's own environment, on PATH.
+
+One DAG, the tiny world's Table I (synth, prepare, ORB, manifest, two
+trainings, inference, SOA, the guess, evaluation, the table), runs twice: once
+locally and once through SLURM with the test profile, and during the SLURM
+run the attention training job is cancelled with ``scancel`` after its first
+checkpoint. Marked ``slurm``; skipped, with the reason, only where the
+Debian packages cannot be installed (no root, no apt-get, no registry).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytestmark = [pytest.mark.slurm, pytest.mark.workflow]
+
+REPO = Path(__file__).resolve().parents[1]
+UP = REPO / "tests" / "cluster" / "slurm_up.sh"
+PROFILE = REPO / "tests" / "cluster" / "slurm-profile"
+RUNNER = REPO / ".venv-slurm" / "bin" / "snakemake"
+TARGET = "results/table1.csv"
+# long enough a training to be cancelled half-way: 24 steps, a checkpoint every 4
+TRAINING = {"iterations": 24, "checkpoint_every": 4}
+SUBMITTED = re.compile(r"submitted with SLURM jobid (\d+)")
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    if os.geteuid() != 0 or shutil.which("apt-get") is None and shutil.which("slurmctld") is None:
+        pytest.skip("the SLURM test cluster needs root and apt-get (or slurm-wlm and munge installed)")
+    state = tmp_path_factory.mktemp("slurm")
+    res = subprocess.run(["bash", str(UP), "start", str(state)], capture_output=True, text=True)
+    if res.returncode == 3:
+        pytest.skip(f"slurm-wlm and munge cannot be installed here: {res.stderr.strip()[-500:]}")
+    assert res.returncode == 0, res.stdout + res.stderr
+    conf = res.stdout.strip().splitlines()[-1]
+    yield {**os.environ, "SLURM_CONF": conf}
+    subprocess.run(["bash", str(UP), "stop", str(state)], capture_output=True)
+
+
+def _copy(dst: Path) -> Path:
+    for name in ("config", "workflow", "envs", "orbsfm", ".test"):
+        shutil.copytree(REPO / name, dst / name, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(REPO / "Snakefile", dst / "Snakefile")
+    cfg = yaml.safe_load((REPO / ".test" / "config" / "config.yaml").read_text())
+    cfg["training"]["defaults"].update(TRAINING)
+    (dst / "slurm-test.yaml").write_text(yaml.safe_dump(cfg))
+    return dst
+
+
+def _env(base: dict[str, str]) -> dict[str, str]:
+    # the jobs' `orbsfm` is this test's; the runner's bin goes first (the workflow puts it there too)
+    path = os.pathsep.join([str(RUNNER.parent), str(Path(sys.executable).parent), base["PATH"]])
+    env = {**base, "PATH": path}
+    env.pop("VIRTUAL_ENV", None)
+    return env
+
+
+def _cmd(snakemake: str, workdir: Path, *args: str) -> list[str]:
+    return [snakemake, TARGET, "-s", str(workdir / "Snakefile"), "-d", str(workdir), *args,
+            "--configfile", str(workdir / "slurm-test.yaml")]
+
+
+def _metrics(workdir: Path) -> dict[str, dict]:
+    out = {}
+    for p in sorted((workdir / "metrics").rglob("*.json")):
+        m = json.loads(p.read_text())
+        out[p.relative_to(workdir).as_posix()] = {k: v for k, v in m.items() if k not in ("gt", "pred")}
+    return out
+
+
+def _squeue(env: dict[str, str]) -> dict[str, tuple[str, str]]:
+    """Every job the cluster still knows (finished ones for MinJobAge): id -> (state, comment)."""
+    res = subprocess.run(["squeue", "-h", "--states=all", "-o", "%i|%T|%k"], capture_output=True, text=True,
+                         env=env, check=True)
+    return {i: (state, comment) for i, state, comment in (line.split("|", 2) for line in res.stdout.splitlines())}
+
+
+@pytest.fixture(scope="module")
+def runs(cluster, tmp_path_factory):
+    if not RUNNER.exists():
+        pytest.fail(f"{RUNNER} is missing: `make slurm-venv` creates it (`make test` does)")
+    local = _copy(tmp_path_factory.mktemp("local"))
+    res = subprocess.run(_cmd(str(RUNNER), local, "--cores", "2"), capture_output=True, text=True,
+                         env=_env(cluster), cwd=local)
+    assert res.returncode == 0, res.stderr[-3000:]
+
+    remote = _copy(tmp_path_factory.mktemp("remote"))
+    log = (remote / "snakemake.out").open("w")
+    t0 = time.monotonic()
+    proc = subprocess.Popen(_cmd(str(RUNNER), remote, "--profile", str(PROFILE)), stdout=log,
+                            stderr=subprocess.STDOUT, env=_env(cluster), cwd=remote)
+    cancelled = None
+    work = remote / "models" / "attention" / "train"
+    try:  # cancel the attention training once it has written its first checkpoint
+        while proc.poll() is None and cancelled is None:
+            if (work / "checkpoint_latest.pt").exists():
+                for job, (state, comment) in _squeue(cluster).items():
+                    if state == "RUNNING" and comment.startswith("rule_train_wildcards_attention"):
+                        subprocess.run(["scancel", job], env=cluster, check=True)
+                        cancelled = job
+            time.sleep(0.2)
+        code = proc.wait(timeout=900)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        log.close()
+    wall = time.monotonic() - t0
+    out = (remote / "snakemake.out").read_text()
+    assert code == 0, out[-4000:]
+    again = subprocess.run(_cmd(str(RUNNER), remote, "--profile", str(PROFILE)), capture_output=True,
+                           text=True, env=_env(cluster), cwd=remote)
+    return {"local": local, "remote": remote, "log": out, "cancelled": cancelled, "again": again,
+            "jobs": _squeue(cluster), "wall": wall}
+
+
+def test_every_job_ran_as_a_slurm_job(runs):
+    ids = SUBMITTED.findall(runs["log"])
+    planned = re.search(r"^total\s+(\d+)$", runs["log"], re.M)
+    assert planned and len(ids) == int(planned.group(1)) + 1, runs["log"][-3000:]  # + the resubmitted training
+    known = runs["jobs"]
+    assert set(ids) <= set(known), set(ids) - set(known)
+    states = sorted(known[i][0] for i in ids)
+    assert states.count("CANCELLED") == 1 and states.count("COMPLETED") == len(ids) - 1, states
+    rules = {known[i][1].split("_wildcards")[0] for i in ids}
+    assert {"rule_train", "rule_infer", "rule_adapt", "rule_evaluate", "rule_table", "rule_orb"} <= rules, rules
+
+
+def test_a_cancelled_training_is_resubmitted_and_resumes(runs):
+    assert runs["cancelled"] is not None, "the attention training finished before it could be cancelled"
+    assert runs["jobs"][runs["cancelled"]][0] == "CANCELLED"
+    log = runs["log"]
+    assert re.search(r"Trying to restart job|attempt 2|retr", log, re.I), log[-3000:]
+    trained = runs["remote"] / "models" / "attention" / "log.csv"
+    steps = [line for line in trained.read_text().splitlines()[1:] if line.strip()]
+    assert len(steps) == TRAINING["iterations"]
+    # nothing half-written anywhere: no temporaries of the killed job, every output complete
+    left = [p for p in runs["remote"].rglob(".*.tmp-*")]
+    assert left == [], left
+
+
+def test_slurm_outputs_equal_the_local_run(runs):
+    local, remote = _metrics(runs["local"]), _metrics(runs["remote"])
+    assert len(local) == 5 and local == remote
+    for rel in ("models/baseline/checkpoint_best.pt", "models/attention/checkpoint_best.pt"):
+        import torch
+
+        a = torch.load(runs["local"] / rel, weights_only=True)["pose_net"]
+        b = torch.load(runs["remote"] / rel, weights_only=True)["pose_net"]
+        assert all(torch.equal(a[k], b[k]) for k in a), rel
+    pl = json.loads((runs["local"] / "results" / "table1.provenance.json").read_text())
+    pr = json.loads((runs["remote"] / "results" / "table1.provenance.json").read_text())
+    assert pl["rows"] == pr["rows"]
+    same = {k for k, a in pl["artifacts"].items() if a["kind"] in ("metrics", "prediction", "ground_truth")}
+    assert {k: pl["artifacts"][k]["sha256"] for k in same} == {k: pr["artifacts"][k]["sha256"] for k in same}
+
+
+def test_a_second_invocation_submits_nothing(runs):
+    again = runs["again"]
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert "Nothing to be done" in again.stderr + again.stdout
+    assert not SUBMITTED.search(again.stderr + again.stdout)
+
+
+def test_the_slurm_profile_plans_the_paper_dag(tmp_path, cluster):
+    """``--profile profiles/slurm`` loads with the pinned plugin and plans Tables I-III at paper scale."""
+    from paper_scale import TABLES, job_counts, make_workdir, plan_command
+
+    configfile = make_workdir(tmp_path)
+    cmd = plan_command(tmp_path, configfile)
+    cmd = [str(RUNNER), *cmd[3:cmd.index("--")], "--profile", str(REPO / "profiles" / "slurm"), *cmd[cmd.index("--"):]]
+    res = subprocess.run(cmd, capture_output=True, text=True, env=_env(cluster), cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    jobs = job_counts(res.stdout)
+    assert TABLES == ("results/table1.csv", "results/table2.csv", "results/table3.csv")
+    assert jobs["train"] == 3 and jobs["table"] == 3 and jobs["adapt"] == 45 and jobs["infer"] == 45, jobs
