@@ -80,6 +80,8 @@ def _cmd(snakemake: str, workdir: Path, *args: str) -> list[str]:
 def _metrics(workdir: Path) -> dict[str, dict]:
     out = {}
     for p in sorted((workdir / "metrics").rglob("*.json")):
+        if p.name.endswith(".digest.json"):  # sidecars: they hold times
+            continue
         m = json.loads(p.read_text())
         out[p.relative_to(workdir).as_posix()] = {k: v for k, v in m.items() if k not in ("gt", "pred")}
     return out
@@ -147,9 +149,16 @@ def test_a_cancelled_training_is_resubmitted_and_resumes(runs):
     assert runs["jobs"][runs["cancelled"]][0] == "CANCELLED"
     log = runs["log"]
     assert re.search(r"Trying to restart job|attempt 2|retr", log, re.I), log[-3000:]
-    trained = runs["remote"] / "models" / "attention" / "log.csv"
-    steps = [line for line in trained.read_text().splitlines()[1:] if line.strip()]
-    assert len(steps) == TRAINING["iterations"]
+    assert "resumed models/attention/train/checkpoint_latest.pt at iteration" in (
+        runs["remote"] / "logs" / "train" / "attention.log").read_text()
+    # the resumed run logged every step once, with the losses of the unbroken local run
+    def losses(root):
+        import csv
+
+        with open(root / "models" / "attention" / "log.csv") as f:
+            return [{k: r[k] for k in ("iteration", "total", "photometric", "val_total")} for r in csv.DictReader(f)]
+    remote = losses(runs["remote"])
+    assert remote == losses(runs["local"]) and max(int(r["iteration"]) for r in remote) == TRAINING["iterations"]
     # nothing half-written anywhere: no temporaries of the killed job, every output complete
     left = [p for p in runs["remote"].rglob(".*.tmp-*")]
     assert left == [], left

@@ -6,7 +6,9 @@
 #   tests/cluster/slurm_up.sh run DIR -- COMMAND...   start, run COMMAND with SLURM_CONF set, stop on exit
 #
 # DIR holds slurm.conf, the daemons' state, logs and pid files; the clients find the
-# cluster through SLURM_CONF=DIR/slurm.conf (printed by `start`). One node (this
+# cluster through SLURM_CONF=DIR/slurm.conf (printed by `start`), and /etc/slurm/slurm.conf
+# links to it (srun inside a job reads that path; an existing slurm.conf not written
+# by this script is never replaced). One node (this
 # host, its CPUs), two partitions: `cpu` (default) and `gpu` (no GRES here: the
 # test profile sends GPU rules to it without asking for GPUs). No accounting
 # database: job states come from squeue, which keeps finished jobs for
@@ -102,6 +104,13 @@ start() {
     # a test cluster left by an earlier run (another DIR) holds the ports: stop it too
     pkill -f "^slurm(ctld|d) -f .*/slurm.conf" 2>/dev/null && sleep 1 || true
     write_conf
+    # the SLURM executor clears SLURM_* variables inside its jobs, so srun there reads the
+    # default path: point it at this cluster (never over a slurm.conf that is not ours)
+    mkdir -p /etc/slurm
+    if [ -e /etc/slurm/slurm.conf ] && ! grep -q "written by tests/cluster/slurm_up.sh" /etc/slurm/slurm.conf; then
+        log "/etc/slurm/slurm.conf belongs to another cluster: not starting a test cluster over it"; exit 1
+    fi
+    ln -sfn "$conf" /etc/slurm/slurm.conf
     export SLURM_CONF=$conf
     slurmctld -f "$conf" -i
     slurmd -f "$conf"
