@@ -73,5 +73,5 @@ def _audit(args: argparse.Namespace) -> int:
                "unchained": bad.why}[bad.status]
         print(f"audit FAILED: {bad.kind} {bad.path} is {bad.status} ({why})", file=sys.stderr)
         return 1
-    print("audit passed: every artifact matches its recorded hash, and every input the digest its product recorded")
+    print("audit passed: every artifact matches its recorded hash and the digests recorded by what was made from it")
     return 0
