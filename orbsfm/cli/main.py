@@ -251,7 +251,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    if threading_main():
+    if _in_main_thread():
         signal.signal(signal.SIGTERM, _terminated)
     from orbsfm.errors import OrbsfmError
 
@@ -266,7 +266,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _fail(args.command, f"{where}: {e.strerror or e}")
 
 
-def threading_main() -> bool:
+def _in_main_thread() -> bool:
     """Whether this is the main thread (the only one that may set a signal handler)."""
     import threading
 

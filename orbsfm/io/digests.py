@@ -226,8 +226,8 @@ class Recording:
 
     command: str
     inputs: Iterable[str | Path] = ()
-    _entries: dict[str, dict[str, Any]] | None = None
-    _producer: dict[str, Any] | None = None
+    _entries: dict[str, dict[str, Any]] | None = field(default=None, init=False, repr=False)
+    _producer: dict[str, Any] | None = field(default=None, init=False, repr=False)
 
     def entries(self) -> dict[str, dict[str, Any]]:
         if self._entries is None:
