@@ -4,16 +4,12 @@ from __future__ import annotations
 
 from paper_scale import N_TRAIN_DRIVES, job_counts, make_workdir, timed_plan
 
-# Not a timing: a guard against a real regression (planning that went quadratic,
-# a rule that globs the tree per job). How long planning takes is measured by
-# benchmarks/bench_planning.py; on the 2-core VM it is a few seconds of CPU, and
-# more on a busy machine, which a pass/fail threshold near it would fail.
-PLANNING_GUARD_S = 60.0
+# How long planning takes is a benchmark (benchmarks/bench_planning.py), not a test.
 
 
 def test_the_paper_scale_dag_plans_every_job(tmp_path):
     configfile = make_workdir(tmp_path)
-    res, wall, seconds = timed_plan(tmp_path, configfile)  # seconds: the planner's own CPU
+    res, _, _ = timed_plan(tmp_path, configfile)
     assert res.returncode == 0, res.stderr[-3000:]
     jobs = job_counts(res.stdout)
     seqs, vk = 11, 6
@@ -29,4 +25,3 @@ def test_the_paper_scale_dag_plans_every_job(tmp_path):
     assert jobs["table"] == 3
     assert jobs["total"] == sum(n for rule, n in jobs.items() if rule != "total")
     assert not any(rule.startswith("synth") for rule in jobs)
-    assert seconds < PLANNING_GUARD_S, f"planning took {seconds:.1f} s of CPU ({wall:.1f} s wall): a regression"

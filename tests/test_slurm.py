@@ -146,9 +146,11 @@ def test_every_job_ran_as_a_slurm_job(runs):
 
 def test_a_cancelled_training_is_resubmitted_and_resumes(runs):
     assert runs["cancelled"] is not None, "the attention training finished before it could be cancelled"
-    assert runs["jobs"][runs["cancelled"]][0] == "CANCELLED"
-    log = runs["log"]
-    assert re.search(r"Trying to restart job|attempt 2|retr", log, re.I), log[-3000:]
+    # two SLURM jobs trained attention: the cancelled one, then its resubmission, which completed
+    ids = SUBMITTED.findall(runs["log"])
+    attention = sorted((int(i), runs["jobs"][i][0]) for i in ids
+                       if runs["jobs"][i][1].startswith("rule_train_wildcards_attention"))
+    assert attention == [(int(runs["cancelled"]), "CANCELLED"), (attention[1][0], "COMPLETED")], attention
     assert "resumed models/attention/train/checkpoint_latest.pt at iteration" in (
         runs["remote"] / "logs" / "train" / "attention.log").read_text()
     # the resumed run logged every step once, with the losses of the unbroken local run

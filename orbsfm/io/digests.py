@@ -118,13 +118,14 @@ def read_sidecar(path: str | Path) -> Digest | None:
         return None
 
 
-def trusted_sidecar(path: str | Path) -> Digest | None:
-    """The sidecar of ``path`` if it still describes the bytes there (same size and mtime_ns)."""
+def trusted_sidecar(path: str | Path, stat: tuple[int, int] | None = None) -> Digest | None:
+    """The sidecar of ``path`` if it still describes the bytes there (same size and mtime_ns);
+    ``stat``: :func:`stat_key` of ``path`` when the caller has it already."""
     d = read_sidecar(path)
     if d is None:
         return None
     try:
-        return d if stat_key(path) == (d.size, d.mtime_ns) else None
+        return d if (stat or stat_key(path)) == (d.size, d.mtime_ns) else None
     except FileNotFoundError:
         return None
 
@@ -143,15 +144,24 @@ class DigestBook:
         self._digests: dict[str, str] = {}
         self._known: dict[str, dict[str, Any]] = {}  # input entries of sidecars read so far
         self.sidecars: dict[str, Digest] = {}
+        self._stats: dict[str, tuple[int, int]] = {}  # a folder's stat walks it: once a path
         self.hashed: list[str] = []
         self.confirmed: list[str] = []
         self.hashed_bytes = 0
+
+    def _stat(self, key: str) -> tuple[int, int]:
+        if key not in self._stats:
+            self._stats[key] = stat_key(key)
+        return self._stats[key]
 
     def sidecar(self, path: str | Path) -> Digest | None:
         """The trusted sidecar of ``path`` (its input entries are then known to the book)."""
         key = _key(path)
         if key not in self.sidecars:
-            d = None if self.rehash else trusted_sidecar(key)
+            try:
+                d = None if self.rehash else trusted_sidecar(key, self._stat(key))
+            except FileNotFoundError:
+                d = None
             if d is None:
                 return None
             self.sidecars[key] = d
@@ -171,12 +181,12 @@ class DigestBook:
         if value is None and not self.rehash and key in self._known:
             entry = self._known[key]
             try:
-                if stat_key(key) == (entry.get("size"), entry.get("mtime_ns")):
+                if self._stat(key) == (entry.get("size"), entry.get("mtime_ns")):
                     value = entry["sha256"]
             except FileNotFoundError:
                 pass
         if value is None:
-            stat = stat_key(key)
+            stat = self._stat(key)
             value = content_hash(key)
             self.hashed.append(key)
             self.hashed_bytes += stat[0]
@@ -206,8 +216,9 @@ class DigestBook:
 
     def entry(self, path: str | Path) -> dict[str, Any]:
         """What a consumer records of an input: sha256, size and mtime_ns."""
-        size, mtime = stat_key(path)
-        return {"sha256": self.digest(path), "size": size, "mtime_ns": mtime}
+        sha = self.digest(path)
+        size, mtime = self._stat(_key(path))
+        return {"sha256": sha, "size": size, "mtime_ns": mtime}
 
 
 def producer(command: str) -> dict[str, Any]:

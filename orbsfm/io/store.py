@@ -128,7 +128,7 @@ class PreparedSequence:
         out = out[: stop - start]
         try:
             for i in range(start, stop):
-                with open(files(i), "rb") as f:
+                with open(files((i, 0, 0, 0)), "rb") as f:
                     if f.readinto(memoryview(out[i - start]).cast("B")) != h * w * c:
                         raise OSError("short chunk")
         except OSError:  # a chunk zarr would fill or read otherwise: let zarr decide
@@ -138,22 +138,30 @@ class PreparedSequence:
     def _chunk_files(self):
         """A function frame -> chunk file path, when the frames may be read as raw files; else None."""
         if self._files is False:
-            self._files = None
-            try:
-                from zarr.codecs import BytesCodec
-                from zarr.storage import LocalStore
-
-                meta, store = self.rgb.metadata, self.rgb.store
-                _, h, w, c = self.rgb.shape
-                if (isinstance(store, LocalStore) and self.rgb.dtype == np.uint8
-                        and tuple(self.rgb.chunks) == (1, h, w, c)
-                        and len(meta.codecs) == 1 and isinstance(meta.codecs[0], BytesCodec)):
-                    root = Path(str(store.root)) / self.rgb.path
-                    key = meta.chunk_key_encoding.encode_chunk_key
-                    self._files = lambda i: root / key((i, 0, 0, 0))
-            except (ImportError, AttributeError):  # another zarr layout: read through zarr
-                self._files = None
+            _, h, w, c = self.rgb.shape
+            whole_frames = self.rgb.dtype == np.uint8 and tuple(self.rgb.chunks) == (1, h, w, c)
+            self._files = local_chunk_files(self.rgb, 1) if whole_frames else None
         return self._files
+
+
+def local_chunk_files(array: Any, codecs: int):
+    """chunk index tuple -> file, for a zarr v3 array on a local disk whose codec chain has
+    ``codecs`` codecs, the bytes codec first (1: raw bytes; 2: bytes then one compressor);
+    None for any other array. Shared by the readers and writers that handle chunk files
+    themselves, where zarr-python's per-chunk overhead outweighs the work."""
+    try:
+        from zarr.codecs import BytesCodec
+        from zarr.storage import LocalStore
+
+        meta, store = array.metadata, array.store
+        if not (isinstance(store, LocalStore) and len(meta.codecs) == codecs
+                and isinstance(meta.codecs[0], BytesCodec)):
+            return None
+        root = Path(str(store.root)) / array.path
+        key = meta.chunk_key_encoding.encode_chunk_key
+    except (ImportError, AttributeError):  # another zarr layout: let zarr do it
+        return None
+    return lambda index: root / key(tuple(index))
 
 
 def open_complete_group(path: Path, what: str):

@@ -107,22 +107,24 @@ class OrbWriter:
 
     def _direct_chunks(self):
         """chunk index -> file, when the records' chunks may be written as files (a local store,
-        the layout created above); else None. zarr-python spends about 1 ms a chunk in Python,
-        five times the lz4 encoding itself; the bytes are the ones zarr writes (tested)."""
-        from zarr.codecs import BloscCodec, BytesCodec
-        from zarr.storage import LocalStore
-
-        meta, store = self.records.metadata, self.records.store
-        codecs = meta.codecs
-        if not (isinstance(store, LocalStore) and len(codecs) == 2 and isinstance(codecs[0], BytesCodec)
-                and isinstance(codecs[1], BloscCodec)):
-            return None
+        bytes then blosc as created above); else None. zarr-python spends about 1 ms a chunk in
+        Python, five times the lz4 encoding itself; numcodecs' Blosc with the array's own codec
+        settings writes the bytes zarr writes (tested)."""
         import numcodecs
+        from zarr.codecs import BloscCodec
 
-        self._blosc = numcodecs.Blosc(cname="lz4", clevel=5, shuffle=numcodecs.Blosc.NOSHUFFLE, blocksize=0)
-        root = Path(str(store.root)) / self.records.path
-        key = meta.chunk_key_encoding.encode_chunk_key
-        return lambda i: root / key((i, 0, 0))
+        from orbsfm.io.store import local_chunk_files
+
+        files = local_chunk_files(self.records, 2)
+        blosc = self.records.metadata.codecs[-1]
+        if files is None or not isinstance(blosc, BloscCodec):
+            return None
+        conf = blosc.to_dict()["configuration"]
+        shuffle = {"noshuffle": numcodecs.Blosc.NOSHUFFLE, "shuffle": numcodecs.Blosc.SHUFFLE,
+                   "bitshuffle": numcodecs.Blosc.BITSHUFFLE}[conf["shuffle"]]
+        self._blosc = numcodecs.Blosc(cname=conf["cname"], clevel=conf["clevel"], shuffle=shuffle,
+                                      blocksize=conf["blocksize"])
+        return lambda i: files((i, 0, 0))
 
     def append(self, records: np.ndarray, count: int) -> None:
         self.count[self._next + len(self._buf)] = count
