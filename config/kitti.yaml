@@ -55,7 +55,7 @@ orb:
   score_type: harris
   patch_size: 31
   fast_threshold: 20
-  gray: rgb                       # rgb (true luma) | bgr (released code: RGB fed as BGR)
+  gray: bgr                       # the released code's: an RGB frame converted to gray as if it were BGR
 
 # Training runs at the paper's settings (Adam 1e-4, batch 4, 200 epochs x 1000
 # iterations, flip, 832x256, ResNet-50 DepthNet). `pretrained` may name a local
@@ -63,6 +63,10 @@ orb:
 # Snakemake merges this file over config/config.yaml key by key, so every
 # training option the synthetic default sets is set back to the paper's here
 # (tests/test_config.py checks that none is left out).
+# The loss, flip, DepthNet batches, squeeze conv and ORB tensor are the released
+# code's (SG-VO @ 1502032, scripts/train.sh): what the paper's models were trained
+# with. README, "Released behaviours", lists each and why orbsfm's own default
+# differs; benchmarks/release_parity.py checks a whole step against the release.
 training:
   defaults:
     depth_encoder: 50
@@ -73,6 +77,22 @@ training:
     pose_antisymmetric: false
     antisymmetric_ramp: [0, 0]
     loss_scales: 1                # SC-SfMLearner: single scale
+    loss: &released_loss          # orbsfm.models.loss_options.RELEASED_LOSS
+      images: normalised          # the loss compares the networks' (x - 0.45) / 0.225 frames
+      ssim: true
+      self_mask: true
+      auto_mask: true             # train.sh: --with-auto-mask 1
+      identity_clamp: false       # the unwarped error is not clamped to [0, 1]
+      grid: half_pixel            # normalised for align_corners=True, sampled with False
+      in_image: strict
+      padding: border             # train.sh: --padding-mode border
+      zeros_outside: exact
+      smooth: depth               # smoothness on mean-normalised depth (1 / disp)
+      min_mask_entries: 10000     # a mask of 10,000 entries or fewer counts as 0
+      scale_mode: upsampled_depth
+    flip_cx: w-cx                 # the released flip's principal point
+    depth_batches: frame          # the DispNet on the targets, then on each reference batch
+    pose_shared_squeeze: true     # one squeeze conv for both decoder inputs
     iterations: 200000
     batch_size: 4
     lr: 1.0e-4
@@ -82,7 +102,7 @@ training:
     seed: 0
     flip: true
     weights: {photometric: 1.0, smoothness: 0.1, geometry: 0.5}
-    densify: {flag_value: 1.0, rounding: round, collisions: max_response}
+    densify: {flag_value: 0.00392156862745098, rounding: trunc, collisions: last}  # released: 1/255, int(), last wins
     val_every: 1000
     val_snippets: 512
     checkpoint_every: 1000
@@ -94,11 +114,27 @@ training:
     concat: {posenet: concat}
     attention: {posenet: attention}
 
-# Test time (paper section III-E): SOA with the paper's defaults; the released
-# code's variant (one step, photometric selection) beside it.
+# Test time (paper section III-E): SOA as the paper's text has it (k = 2 Adam
+# steps, photometric + 0.5 geometric selection), and the released code's
+# (scripts/test_kitti_vo_online.sh: --epochs 2 = look, one step, look again;
+# photometric selection). Both compute the released training loss and follow
+# the released loop where the paper is silent: the DispNet one frame at a time,
+# and without selection (Table II) one Adam for the sequence and a step after
+# every pass (test_vo_online.py --select-best 0).
 adaptation:
-  soa: {iterations: 2}            # the paper's k = 2 Adam steps (every other option its default)
-  released: {iterations: 1, selection_loss: photometric}
+  soa:
+    iterations: 2
+    loss: *released_loss
+    depth_batches: frame
+    reset_optimizer: when_selective
+    unselected_update: every_pass
+  released:
+    iterations: 1
+    selection_loss: photometric
+    loss: *released_loss
+    depth_batches: frame
+    reset_optimizer: when_selective
+    unselected_update: every_pass
 
 evaluation:
   align: 7dof

@@ -57,13 +57,13 @@ def check_known_fields(cls: type, values: "dict", what: str) -> None:
         raise InvalidValueError(f"unknown {what}(s): {sorted(unknown)}")
 
 
-def dataclass_from_mapping(cls: type, values: "dict", what: str, nested: "dict[str, type]"):
+def dataclass_from_mapping(cls: type, values: "dict", what: str, nested: "dict[str, type] | None" = None):
     """``cls(**values)`` after checking the keys, building the ``nested`` dataclass fields from mappings."""
     from collections.abc import Mapping
 
     values = dict(values)
     check_known_fields(cls, values, what)
-    for name, sub in nested.items():
-        if isinstance(values.get(name), Mapping):
-            values[name] = sub(**values[name])
+    for name, sub in (nested or {}).items():
+        if isinstance(values.get(name), Mapping):  # a nested class with its own key check uses it
+            values[name] = sub.from_mapping(values[name]) if hasattr(sub, "from_mapping") else sub(**values[name])
     return cls(**values)

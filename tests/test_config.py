@@ -132,4 +132,38 @@ def test_the_paper_config_sets_back_every_soa_option_the_synthetic_default_sets(
     paper = yaml.safe_load((REPO / "config" / "kitti.yaml").read_text())["adaptation"]
     for name, options in default.items():
         assert sorted(set(options) - set(paper.get(name, {}))) == [], name
-    assert SoaOptions.from_mapping(paper["soa"]) == SoaOptions()  # the paper's setting: every default
+    # the paper's setting: the paper's text (every default but k = 2 steps) inside the released loop
+    from orbsfm.adapt.options import RELEASED_SOA_LOOP
+
+    assert SoaOptions.from_mapping(paper["soa"]) == SoaOptions(iterations=2, **RELEASED_SOA_LOOP)
+
+
+def test_the_paper_config_selects_every_released_behaviour():
+    """config/kitti.yaml trains, densifies, extracts ORB and adapts as the released code does
+    (each behaviour: README, 'Released behaviours'; checked against the release's own files by
+    benchmarks/release_parity.py)."""
+    from dataclasses import fields
+
+    from orbsfm.adapt.options import RELEASED_SOA, SoaOptions
+    from orbsfm.models.loss_options import RELEASED_LOSS, LossOptions
+    from orbsfm.orb.params import OrbParams
+    from orbsfm.train.options import RELEASED_TRAINING, RunOptions
+
+    paper = yaml.safe_load((REPO / "config" / "kitti.yaml").read_text())
+    opt = RunOptions.from_mapping(paper["training"]["defaults"])
+    for name, value in RELEASED_TRAINING.items():
+        assert getattr(opt, name) == value, name
+    # every loss behaviour is the released one, and each of them differs from orbsfm's default
+    assert opt.loss == RELEASED_LOSS
+    differing = {f.name for f in fields(LossOptions) if getattr(RELEASED_LOSS, f.name) != getattr(LossOptions(), f.name)}
+    assert differing == {"images", "identity_clamp", "grid", "in_image", "zeros_outside", "smooth",
+                         "min_mask_entries", "scale_mode"}
+    assert (opt.loss.auto_mask, opt.loss.padding, opt.loss_scales, opt.flip) == (True, "border", 1, True)
+    assert (opt.lr, opt.batch_size, opt.iterations, opt.depth_encoder) == (1e-4, 4, 200_000, 50)
+    assert OrbParams(**{k: v for k, v in paper["orb"].items()}).gray == "bgr"
+    assert SoaOptions.from_mapping(paper["adaptation"]["released"]) == RELEASED_SOA
+    assert (RELEASED_SOA.iterations, RELEASED_SOA.selection_loss, RELEASED_SOA.batchnorm, RELEASED_SOA.adapt,
+            RELEASED_SOA.pairs) == (1, "photometric", "train", "all", "target_first")
+    # the synthetic default keeps orbsfm's own choices (README: why each differs)
+    default = RunOptions.from_mapping(yaml.safe_load((REPO / "config" / "config.yaml").read_text())["training"]["defaults"])
+    assert default.loss == LossOptions() and default.flip_cx == "w-1-cx" and default.depth_batches == "snippet"

@@ -59,13 +59,17 @@ def test_released_attention_posenet_loads_and_shares_its_squeeze_conv():
     from orbsfm.models.pose import PoseNetAttention
 
     sd = _released_attention_pose()
-    net = PoseNetAttention()
+    net = PoseNetAttention(shared_squeeze=True)
     net.load_state_dict(convert_pose(sd, "attention"), strict=True)  # every key, every shape
     assert torch.equal(net.attention.reduce_orb.weight, sd["crossAttention.proj_in_q.weight"])  # queries: ORB
     assert torch.equal(net.attention.reduce_rgb.weight, sd["crossAttention.proj_in_kv.weight"])
     assert torch.equal(net.orb_encoder.conv1.weight, sd["encoder_orb.encoder.conv1.weight"])
+    assert len(net.decoder.squeeze) == 1 and torch.equal(net.decoder.squeeze[0].weight, sd["decoder.net.0.weight"])
+    # this project's two-conv decoder takes the same weights copied into both convs
+    two = PoseNetAttention()
+    two.load_state_dict(convert_pose(sd, "attention", shared_squeeze=False), strict=True)
     for i in (0, 1):
-        assert torch.equal(net.decoder.squeeze[i].weight, sd["decoder.net.0.weight"])
+        assert torch.equal(two.decoder.squeeze[i].weight, sd["decoder.net.0.weight"])
     # the released decoder by hand: one squeeze on both inputs, cat, three convs, 0.01 * mean
     f_rgb, f_att = torch.randn(2, 512, 2, 4), torch.randn(2, 512, 2, 4)
     conv = lambda x, i, pad: torch.nn.functional.conv2d(x, sd[f"decoder.net.{i}.weight"], sd[f"decoder.net.{i}.bias"],
@@ -73,6 +77,12 @@ def test_released_attention_posenet_loads_and_shares_its_squeeze_conv():
     x = torch.cat([conv(f_rgb, 0, 0).relu(), conv(f_att, 0, 0).relu()], 1)
     expected = 0.01 * conv(conv(conv(x, 1, 1).relu(), 2, 1).relu(), 3, 0).mean((2, 3))
     assert torch.allclose(net.decoder([f_rgb, f_att]), expected, atol=1e-6)
+    assert torch.allclose(two.decoder([f_rgb, f_att]), expected, atol=1e-6)
+    # one conv, one update: a step on the shared weights moves them by the sum of both inputs' gradients
+    (net.decoder([f_rgb, f_att]).sum()).backward()
+    (two.decoder([f_rgb, f_att]).sum()).backward()
+    g_two = two.decoder.squeeze[0].weight.grad + two.decoder.squeeze[1].weight.grad
+    assert torch.allclose(net.decoder.squeeze[0].weight.grad, g_two, rtol=1e-5, atol=1e-7)
 
 
 def test_released_concat_posenet_gets_its_input_channels_reordered():
@@ -118,6 +128,9 @@ def test_import_checkpoint_writes_a_run_that_inference_reads(tmp_path, capsys):
     depth_net, pose_net, opt = load_networks(out / "checkpoint_best.pt")
     assert opt.posenet == "attention" and opt.depth_encoder == 18
     assert (opt.densify.flag_value, opt.densify.rounding, opt.densify.collisions) == (1 / 255, "trunc", "last")
+    assert opt.pose_shared_squeeze and len(pose_net.decoder.squeeze) == 1  # the released structure
+    from orbsfm.models.loss_options import RELEASED_LOSS
+    assert opt.loss == RELEASED_LOSS and opt.flip_cx == "w-cx" and opt.depth_batches == "frame"
     assert torch.equal(pose_net.decoder.pose2.weight, _released_attention_pose()["decoder.net.3.weight"])
     assert "imported" in (out / "config.yaml").read_text()
     # a PoseNet checkpoint given as the DispNet: refused, naming the file

@@ -10,12 +10,15 @@ from dataclasses import asdict, dataclass, field
 from typing import Any, Mapping
 
 from orbsfm.errors import InvalidValueError, dataclass_from_mapping
-from orbsfm.train.options import LossWeights
+from orbsfm.models.loss_options import RELEASED_LOSS, LossOptions
+from orbsfm.train.options import DEPTH_BATCHES, LossWeights
 
 SELECTION_LOSSES = ("photometric+geometry", "photometric")
 PAIRS = ("target_first", "consecutive")
-ADAPT = ("all", "decoders")
+ADAPT = ("all", "decoders", "except_encoders")
 BATCHNORM = ("train", "eval")
+RESET_OPTIMIZER = ("snippet", "sequence", "when_selective")
+UNSELECTED_UPDATES = ("drop_last", "every_pass")
 
 
 @dataclass(frozen=True)
@@ -32,8 +35,20 @@ class SoaOptions:
             ``selection_geometry_weight``) or "photometric" (released code).
         selection_geometry_weight: alpha of Algorithm 1.
         weights: loss weights of the update step (the training loss).
-        adapt: "all" parameters of both networks, or "decoders" only.
-        reset_optimizer: a fresh Adam for every snippet (released) or one for the sequence.
+        loss: how that loss is computed (:class:`LossOptions`; the released code's
+            SOA uses its training loss, ``RELEASED_LOSS``).
+        depth_batches: the DepthNet on the snippet's frames as one batch
+            (``snippet``) or one frame at a time, target first (``frame``, released).
+        adapt: "all" parameters of both networks; "decoders", the parameters of the
+            two decoders only (released ``--part``: encoders and cross-attention
+            frozen); or "except_encoders" (decoders and cross-attention).
+        reset_optimizer: a fresh Adam for every ``snippet``, one for the whole
+            ``sequence``, or ``when_selective`` (released: a fresh Adam per snippet
+            with selection, one for the sequence without).
+        unselected_update: without selection, ``drop_last`` keeps the last pass's
+            weights and pose (k steps between k + 1 passes), ``every_pass`` steps
+            after every pass and takes the pose from one more look with the final
+            weights (released ``--select-best 0``: k + 1 steps).
         batchnorm: "train" (released: statistics of the snippet) or "eval" (frozen).
         pairs: which frame pairs of a snippet are warped: "target_first" (released:
             frame 0 against every other) or "consecutive" ((0, 1), (1, 2), ...:
@@ -51,8 +66,11 @@ class SoaOptions:
     selection_loss: str = "photometric+geometry"
     selection_geometry_weight: float = 0.5
     weights: LossWeights = field(default_factory=LossWeights)
+    loss: LossOptions = field(default_factory=LossOptions)
+    depth_batches: str = "snippet"
     adapt: str = "all"
-    reset_optimizer: bool = True
+    reset_optimizer: str = "snippet"
+    unselected_update: str = "drop_last"
     batchnorm: str = "train"
     pairs: str = "target_first"
 
@@ -64,13 +82,17 @@ class SoaOptions:
         if self.iterations < 0:
             raise InvalidValueError(f"iterations must be >= 0, got {self.iterations}")
         for name, allowed in (("selection_loss", SELECTION_LOSSES), ("adapt", ADAPT), ("batchnorm", BATCHNORM),
-                              ("pairs", PAIRS)):
+                              ("pairs", PAIRS), ("depth_batches", DEPTH_BATCHES),
+                              ("reset_optimizer", RESET_OPTIMIZER), ("unselected_update", UNSELECTED_UPDATES)):
             if getattr(self, name) not in allowed:
                 raise InvalidValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> "SoaOptions":
-        return dataclass_from_mapping(cls, values, "adaptation option", {"weights": LossWeights})
+        values = dict(values)
+        if isinstance(values.get("reset_optimizer"), bool):  # settings written when it was a yes / no
+            values["reset_optimizer"] = "snippet" if values["reset_optimizer"] else "sequence"
+        return dataclass_from_mapping(cls, values, "adaptation option", {"weights": LossWeights, "loss": LossOptions})
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -80,3 +102,14 @@ class SoaOptions:
         """Short hash of every option: the folder name under predictions/{run}/."""
         blob = json.dumps(self.to_dict(), sort_keys=True).encode()
         return "soa-" + hashlib.sha1(blob).hexdigest()[:10]
+
+
+# How the released test_vo_online.py runs SOA where the paper's text is silent: its training
+# loss, the DispNet one frame at a time, and without selection one Adam for the sequence
+# with a step after every pass. config/kitti.yaml's settings hold these.
+RELEASED_SOA_LOOP: dict[str, Any] = {
+    "loss": RELEASED_LOSS, "depth_batches": "frame", "reset_optimizer": "when_selective",
+    "unselected_update": "every_pass",
+}
+# scripts/test_kitti_vo_online.sh: --epochs 2 (look, step, look again), photometric selection
+RELEASED_SOA = SoaOptions(iterations=1, selection_loss="photometric", **RELEASED_SOA_LOOP)

@@ -14,7 +14,11 @@ code's "k = 2" (look, step, look again) is ``iterations: 1`` here.
 Differences between the paper and the released code are named options
 (DESIGN.md section 7): ``selection_loss`` (paper: photometric + 0.5 geometric;
 released: photometric), ``reset_optimizer`` (released: a new Adam per
-snippet), ``batchnorm`` (released: train mode), ``adapt`` (both networks).
+snippet with selection, one for the sequence without), ``unselected_update``
+(released without selection: a step after every pass, the pose from a last
+look), ``batchnorm`` (released: train mode), ``adapt`` (both networks; the
+released ``--part``: the decoders), and the training loss's own options
+(``loss``, ``depth_batches``).
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ import torch
 
 from orbsfm.adapt.options import SoaOptions
 from orbsfm.errors import InvalidValueError, NonFiniteError
+from orbsfm.models.loss_options import LossOptions
 from orbsfm.train.options import LossWeights
 
 __all__ = ["SoaOptions", "SoaRecord", "adapt_sequence", "adaptable_parameters", "snippet_losses"]
@@ -38,7 +43,9 @@ class SoaRecord:
     Attributes:
         losses: (N-1, k + 1) selection loss of every pass.
         update_losses: (N-1, k + 1) training loss of every pass.
-        selected: (N-1,) index of the pass whose weights and pose were kept.
+        selected: (N-1,) index of the pass whose weights and pose were kept (k + 1,
+            one past the passes, for ``unselected_update="every_pass"``: a look after
+            the last step, whose loss is not computed).
         vectors: (N-1, 6) output pose vectors.
         adapted: (N-1,) bool.
     """
@@ -52,7 +59,8 @@ class SoaRecord:
 
 def snippet_losses(depth_net: torch.nn.Module, pose_net: torch.nn.Module, rgb: torch.Tensor,
                    net_rgb: torch.Tensor, orb: torch.Tensor | None, K: torch.Tensor,
-                   weights: LossWeights, pairs: str = "target_first") -> dict[str, torch.Tensor]:
+                   weights: LossWeights, pairs: str = "target_first", loss: LossOptions | None = None,
+                   depth_batches: str = "snippet") -> dict[str, torch.Tensor]:
     """Losses of one snippet: frame 0 against every other (``target_first``) or
     each frame against the next (``consecutive``), both directions.
 
@@ -60,6 +68,9 @@ def snippet_losses(depth_net: torch.nn.Module, pose_net: torch.nn.Module, rgb: t
         rgb, net_rgb: (1, L, 3, H, W) in [0, 1] and normalised.
         orb: (1, L, 33, H, W) or None.
         K: (1, 3, 3).
+        loss: the loss's behaviours (default :class:`LossOptions`); with
+            ``images="normalised"`` the loss compares ``net_rgb``.
+        depth_batches: :func:`orbsfm.train.trainer.predict_depths`'s ``batches`` (target = frame 0).
 
     Returns:
         photometric, geometry and smoothness (summed over references, both
@@ -67,9 +78,11 @@ def snippet_losses(depth_net: torch.nn.Module, pose_net: torch.nn.Module, rgb: t
         (1, 6) = frame 0 -> 1.
     """
     from orbsfm.models.losses import frame_pairs_loss
+    from orbsfm.train.trainer import predict_depths
 
+    loss = loss or LossOptions()
     length = rgb.shape[1]
-    depths = (1.0 / depth_net(net_rgb[0]))[None]  # (1, L, 1, H, W)
+    depths = predict_depths(depth_net, net_rgb, 1, depth_batches, target=0)[0]  # (1, L, 1, H, W)
     pair = lambda a, c, x: torch.cat([x[:, a], x[:, c]], 1)
     o = (lambda a, c: None) if orb is None else (lambda a, c: pair(a, c, orb))
     frame_pairs = [(0, j) for j in range(1, length)] if pairs == "target_first" else \
@@ -80,7 +93,9 @@ def snippet_losses(depth_net: torch.nn.Module, pose_net: torch.nn.Module, rgb: t
             pair_poses[a, j] = pose_net.forward_and_reverse(pair(a, j, net_rgb), o(a, j))
         else:
             pair_poses[a, j] = pose_net(pair(a, j, net_rgb), o(a, j)), pose_net(pair(j, a, net_rgb), o(j, a))
-    losses = frame_pairs_loss(rgb, depths, pair_poses, K, (weights.photometric, weights.smoothness, weights.geometry))
+    images = net_rgb if loss.images == "normalised" else rgb
+    losses = frame_pairs_loss(images, depths, pair_poses, K, (weights.photometric, weights.smoothness, weights.geometry),
+                              **loss.pair_options())
     return {**losses, "pose": pair_poses[0, 1][0] if (0, 1) in pair_poses else None}
 
 
@@ -93,10 +108,13 @@ def _set_bn_mode(module: torch.nn.Module, mode: str) -> None:
 
 
 def adaptable_parameters(depth_net: torch.nn.Module, pose_net: torch.nn.Module, adapt: str) -> list[torch.nn.Parameter]:
-    """Every parameter, or only those outside the encoders (``adapt="decoders"``)."""
+    """Every parameter (``all``); the two decoders' (``decoders``: the released ``--part``,
+    whose names hold "decoder"); or all but the encoders' (``except_encoders``)."""
     named = [*depth_net.named_parameters(), *pose_net.named_parameters()]
     if adapt == "all":
         return [p for _, p in named]
+    if adapt == "decoders":
+        return [p for n, p in named if n.split(".")[0] == "decoder"]
     return [p for n, p in named if not n.split(".")[0].endswith("encoder")]
 
 
@@ -131,6 +149,9 @@ def adapt_sequence(depth_net: torch.nn.Module, pose_net: torch.nn.Module, snippe
         p.requires_grad_(True)
     make_opt = lambda: torch.optim.Adam(params, lr=options.lr)
     opt = make_opt()
+    reset = options.reset_optimizer == "snippet" or (options.reset_optimizer == "when_selective" and options.selective)
+    # the released code without selection: a step after every pass, then one more look for the pose
+    every_pass = not options.selective and options.unselected_update == "every_pass"
     uses_orb = getattr(pose_net, "uses_orb", True)
     _set_bn_mode(depth_net, options.batchnorm)
     _set_bn_mode(pose_net, options.batchnorm)
@@ -142,12 +163,14 @@ def adapt_sequence(depth_net: torch.nn.Module, pose_net: torch.nn.Module, snippe
 
     for t in tqdm(range(len(snippets)), desc="adapt", unit="snippet", disable=not progress):
         rgb, net_rgb, orb, K = batch_inputs([snippets[t]], device, densify_options, with_orb=uses_orb)
-        if options.reset_optimizer:
+        if reset:
             opt = make_opt()
         best, best_state, best_pose = np.inf, None, None
         for it in range(k):
-            with torch.set_grad_enabled(it < k - 1):  # the last pass only looks
-                out = snippet_losses(depth_net, pose_net, rgb, net_rgb, orb, K, options.weights, options.pairs)
+            steps = it < k - 1 or every_pass
+            with torch.set_grad_enabled(steps):  # the last pass only looks (but with every_pass)
+                out = snippet_losses(depth_net, pose_net, rgb, net_rgb, orb, K, options.weights, options.pairs,
+                                     options.loss, options.depth_batches)
             sel = select(out)
             if not np.isfinite(sel):
                 raise NonFiniteError(f"non-finite SOA loss at pair {t}, pass {it}")
@@ -158,10 +181,15 @@ def adapt_sequence(depth_net: torch.nn.Module, pose_net: torch.nn.Module, snippe
                 rec.selected[t] = it
                 if options.selective and k > 1:
                     best_state = (copy.deepcopy(depth_net.state_dict()), copy.deepcopy(pose_net.state_dict()))
-            if it < k - 1:
+            if steps:
                 opt.zero_grad(set_to_none=True)
                 out["total"].backward()
                 opt.step()
+        if every_pass:  # the final weights' look at the pair: its pose is the output
+            with torch.no_grad():
+                o = None if orb is None else torch.cat([orb[:, 0], orb[:, 1]], 1)
+                best_pose = pose_net(torch.cat([net_rgb[:, 0], net_rgb[:, 1]], 1), o)
+            rec.selected[t] = k
         if best_state is not None and rec.selected[t] != k - 1:
             depth_net.load_state_dict(best_state[0])
             pose_net.load_state_dict(best_state[1])

@@ -12,16 +12,17 @@ from orbsfm.io.digests import Recording
 from orbsfm.models.released import import_released
 from orbsfm.tables.hashing import content_hash
 from orbsfm.train.checkpoint import save_checkpoint
-from orbsfm.train.options import RunOptions
+from orbsfm.train.options import RELEASED_TRAINING, RunOptions
 
 
 def run(args: argparse.Namespace) -> int:
     depth_net, pose_net = import_released(args.pose, args.disp, args.posenet, args.depth_encoder)
     # the released weights saw the released densification (orbsfm.orb.dense): keypoint flag 1/255,
-    # truncated coordinates, the last keypoint winning a pixel; inference and SOA read these options
-    options = RunOptions.from_mapping({"posenet": args.posenet, "depth_encoder": args.depth_encoder,
-                                       "iterations": 1, "seed": 0,
-                                       "densify": {"flag_value": 1 / 255, "rounding": "trunc", "collisions": "last"}})
+    # truncated coordinates, the last keypoint winning a pixel; inference and SOA read these options.
+    # The released structure (one squeeze conv) and training behaviours, so that a run resumed or
+    # fine-tuned from these weights trains as the release would.
+    options = RunOptions(posenet=args.posenet, depth_encoder=args.depth_encoder, iterations=1, seed=0,
+                         **RELEASED_TRAINING)
     out = Path(args.out)
     state = {"depth_net": depth_net.state_dict(), "pose_net": pose_net.state_dict(), "optimizer": {},
              "scaler": {}, "iteration": 0, "best_val": float("nan"), "options": options.to_dict()}

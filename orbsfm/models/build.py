@@ -25,5 +25,5 @@ def build_networks(options: "RunOptions", pretrained_path: str | Path | None = N
     depth_net = DepthNet(options.depth_encoder, pretrained_path=pretrained_path, width=options.depth_width)
     pose_net = make_posenet(options.posenet, pretrained_path=pretrained_path, width=options.pose_width,
                             scale=options.pose_scale, antisymmetric=options.pose_antisymmetric,
-                            mirror=options.pose_mirror)
+                            mirror=options.pose_mirror, shared_squeeze=options.pose_shared_squeeze)
     return depth_net, pose_net

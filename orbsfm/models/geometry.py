@@ -28,6 +28,8 @@ from orbsfm.errors import InvalidValueError
 
 Z_EPS = 1e-3  # smallest z treated as in front of the camera (SC-SfMLearner clamps z at 1e-3)
 PADDING_MODES = ("border", "zeros")
+GRIDS = ("aligned", "half_pixel")
+IN_IMAGE = ("tolerant", "strict")
 
 
 def _shape_error(name: str, expected: str, x: torch.Tensor) -> ValueError:
@@ -172,13 +174,27 @@ def in_bounds(pixel_coords: torch.Tensor, h: int, w: int) -> torch.Tensor:
     return ((u >= -t) & (u <= w - 1 + t) & (v >= -t) & (v <= h - 1 + t)).unsqueeze(1)
 
 
-def sample(img: torch.Tensor, pixel_coords: torch.Tensor, padding_mode: str = "border") -> torch.Tensor:
+def normalised_grid(pixel_coords: torch.Tensor, h: int, w: int, dtype: torch.dtype) -> torch.Tensor:
+    """(B, H', W', 2) pixel coordinates (u, v) -> grid_sample's [-1, 1] coordinates for an
+    (h, w) image with ``align_corners=True``: ``x = 2 u / (w - 1) - 1``."""
+    scale = torch.tensor([2.0 / max(w - 1, 1), 2.0 / max(h - 1, 1)], device=pixel_coords.device, dtype=dtype)
+    return pixel_coords.to(dtype) * scale - 1.0
+
+
+def sample(img: torch.Tensor, pixel_coords: torch.Tensor, padding_mode: str = "border", grid: str = "aligned",
+           zeros_outside: str = "bilinear") -> torch.Tensor:
     """Bilinearly sample ``img`` at pixel coordinates (integer pixel centres).
 
     Args:
         img: (B, C, H, W).
         pixel_coords: (B, H', W', 2) as (u, v) in ``img``'s pixels.
         padding_mode: "border" or "zeros" for samples outside the image.
+        grid: "aligned" samples at exactly (u, v); "half_pixel" normalises (u, v) for
+            ``align_corners=True`` but samples with ``align_corners=False`` (the released
+            code), i.e. at ``(u, v) * (W / (W - 1), H / (H - 1)) - 0.5`` px.
+        zeros_outside: with zeros padding, "exact" moves each out-of-range normalised
+            coordinate to 2, so its sample is exactly 0 (released); "bilinear" leaves
+            it to grid_sample, which mixes a sample straddling the border with 0.
 
     Returns:
         (B, C, H', W').
@@ -186,22 +202,34 @@ def sample(img: torch.Tensor, pixel_coords: torch.Tensor, padding_mode: str = "b
     check_shape("img", img, "(B, C, H, W)", 4)
     check_shape("pixel_coords", pixel_coords, "(B, H', W', 2)", 4, {0: img.shape[0], 3: 2})
     _check_padding(padding_mode)
+    if grid not in GRIDS:
+        raise InvalidValueError(f"grid must be one of {GRIDS}, got {grid!r}")
     h, w = img.shape[-2:]
-    scale = torch.tensor([2.0 / max(w - 1, 1), 2.0 / max(h - 1, 1)], device=img.device, dtype=img.dtype)
-    grid = pixel_coords.to(img.dtype) * scale - 1.0
-    return F.grid_sample(img, grid, mode="bilinear", padding_mode=padding_mode, align_corners=True)
+    g = normalised_grid(pixel_coords, h, w, img.dtype)
+    if padding_mode == "zeros" and zeros_outside == "exact":
+        g = torch.where((g > 1) | (g < -1), torch.full_like(g, 2.0), g)
+    return F.grid_sample(img, g, mode="bilinear", padding_mode=padding_mode, align_corners=grid == "aligned")
 
 
-def _reproject(depth: torch.Tensor, pose: torch.Tensor,
-               K: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Target pixels -> (pixel_coords (B, H, W, 2), z (B, 1, H, W), valid (B, 1, H, W)) in the reference view."""
+def _reproject(depth: torch.Tensor, pose: torch.Tensor, K: torch.Tensor,
+               in_image: str = "tolerant") -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Target pixels -> (pixel_coords (B, H, W, 2), z (B, 1, H, W), valid (B, 1, H, W)) in the reference view.
+
+    ``in_image="tolerant"``: valid = inside the image up to 1e-3 px and z > 1e-3.
+    ``"strict"`` (released): valid = normalised coordinates inside [-1, 1], z clamped at 1e-3, no z test.
+    """
     check_shape("depth", depth, "(B, 1, H, W)", 4, {1: 1})
     b, _, h, w = depth.shape
     check_shape("pose", pose, f"(B, 6) with B = {b}", 2, {0: b, 1: 6})
     check_shape("K", K, f"(B, 3, 3) with B = {b}", 3, {0: b, 1: 3, 2: 3})
+    if in_image not in IN_IMAGE:
+        raise InvalidValueError(f"in_image must be one of {IN_IMAGE}, got {in_image!r}")
     K = K.to(depth.dtype)
     points = backproject(depth, torch.linalg.inv(K))
     pixel_coords, z = project(points, K, pose_vec2mat(pose.to(depth.dtype)))
+    if in_image == "strict":
+        valid = (normalised_grid(pixel_coords, h, w, depth.dtype).abs().amax(-1) <= 1).unsqueeze(1)
+        return pixel_coords, z.clamp(min=Z_EPS), valid
     valid = in_bounds(pixel_coords, h, w) & (z > Z_EPS)
     return pixel_coords, z, valid
 
@@ -242,6 +270,10 @@ def inverse_warp_depth(
     pose: torch.Tensor,
     K: torch.Tensor,
     padding_mode: str = "border",
+    *,
+    grid: str = "aligned",
+    in_image: str = "tolerant",
+    zeros_outside: str = "bilinear",
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """:func:`inverse_warp` that also samples the reference's own depth (SC-SfMLearner's ``inverse_warp2``).
 
@@ -252,6 +284,8 @@ def inverse_warp_depth(
         pose: (B, 6) target -> reference vector.
         K: (B, 3, 3) intrinsics.
         padding_mode: "border" or "zeros".
+        grid, zeros_outside: as :func:`sample`; in_image: as :func:`_reproject`
+            ("tolerant" or the released "strict").
 
     Returns:
         projected_img (B, C, H, W), valid_mask (B, 1, H, W) bool,
@@ -264,6 +298,6 @@ def inverse_warp_depth(
     check_shape("img", img, f"(B, C, {h}, {w}) with B = {b}", 4, {0: b, 2: h, 3: w})
     check_shape("ref_depth", ref_depth, f"(B, 1, {h}, {w}) with B = {b}", 4, {0: b, 1: 1, 2: h, 3: w})
     _check_padding(padding_mode)
-    pixel_coords, z, valid = _reproject(depth, pose, K)
-    return (sample(img, pixel_coords, padding_mode), valid, z,
-            sample(ref_depth, pixel_coords, padding_mode))
+    pixel_coords, z, valid = _reproject(depth, pose, K, in_image)
+    how = dict(padding_mode=padding_mode, grid=grid, zeros_outside=zeros_outside)
+    return sample(img, pixel_coords, **how), valid, z, sample(ref_depth, pixel_coords, **how)

@@ -1,12 +1,16 @@
 """Self-supervised losses of ORB-SfMLearner (SC-SfMLearner's, single scale).
 
 Images are expected in a ~[0, 1] range (the SSIM constants C1 = 0.01^2 and
-C2 = 0.03^2 assume it). Pose vectors follow :mod:`orbsfm.models.geometry`:
-a target -> reference vector maps target-camera points into the reference camera.
+C2 = 0.03^2 assume it); the released code feeds the networks' normalised frames
+instead, and that and its other behaviours are the keywords of :func:`pair_loss`
+(:class:`orbsfm.models.loss_options.LossOptions` names and documents each).
+Pose vectors follow :mod:`orbsfm.models.geometry`: a target -> reference vector
+maps target-camera points into the reference camera.
 """
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -63,10 +67,12 @@ def _check_pair(a: str, x: torch.Tensor, b: str, y: torch.Tensor, expected: str)
         raise InvalidValueError(f"{b} must have the shape of {a} {tuple(x.shape)} {expected}, got {got}")
 
 
-def l1_error(target: torch.Tensor, projected: torch.Tensor) -> torch.Tensor:
-    """``mean_c clamp(|target - projected|, 0, 1)``: (B, C, H, W) x2 -> (B, 1, H, W)."""
+def l1_error(target: torch.Tensor, projected: torch.Tensor, clamp: bool = True) -> torch.Tensor:
+    """``mean_c clamp(|target - projected|, 0, 1)`` (without ``clamp``: ``mean_c |target - projected|``):
+    (B, C, H, W) x2 -> (B, 1, H, W)."""
     _check_pair("target", target, "projected", projected, "(B, C, H, W)")
-    return (target - projected).abs().clamp(0, 1).mean(1, keepdim=True)
+    diff = (target - projected).abs()
+    return (diff.clamp(0, 1) if clamp else diff).mean(1, keepdim=True)
 
 
 def photometric_error(target: torch.Tensor, projected: torch.Tensor, use_ssim: bool = True) -> torch.Tensor:
@@ -125,13 +131,13 @@ _auto_mask = auto_mask  # pair_loss's ``auto_mask`` flag shadows the function na
 
 
 def edge_aware_smoothness(disp: torch.Tensor, img: torch.Tensor) -> torch.Tensor:
-    """Edge-aware smoothness of mean-normalised disparity (monodepth2 / SC-SfMLearner).
+    """Edge-aware smoothness of a mean-normalised map (monodepth2 / SC-SfMLearner).
 
     ``d = disp / (mean_hw(disp) + 1e-7)``;
     loss = mean(|dx d| exp(-mean_c |dx img|)) + mean(|dy d| exp(-mean_c |dy img|)).
 
     Args:
-        disp: (B, 1, H, W) disparity.
+        disp: (B, 1, H, W) disparity (monodepth2), or depth (what the released code passes).
         img: (B, C, H, W) image of the same view.
 
     Returns:
@@ -148,10 +154,19 @@ def edge_aware_smoothness(disp: torch.Tensor, img: torch.Tensor) -> torch.Tensor
     return (gdx * torch.exp(-gix)).mean() + (gdy * torch.exp(-giy)).mean()
 
 
-def mean_on_mask(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """Mean of ``x`` (B, 1, H, W) over ``mask`` (B, 1, H, W) bool; a zero keeping the graph if empty."""
+def mean_on_mask(x: torch.Tensor, mask: torch.Tensor, min_entries: int = 0, channels: int = 1) -> torch.Tensor:
+    """Mean of ``x`` (B, 1, H, W) over ``mask`` (B, 1, H, W) bool.
+
+    The mask counts ``channels`` entries a pixel (the released code expands the
+    photometric mask to the 3 colour channels before counting). With no more
+    than ``min_entries`` entries the mean is 0: with ``min_entries`` 0 (an empty
+    mask) a zero that keeps the graph; above 0 a constant with no gradient (the
+    released code's 10,000-entry rule).
+    """
     sel = torch.where(mask, x, torch.zeros_like(x))
     count = mask.sum()
+    if min_entries and int(count) * channels <= min_entries:
+        return x.new_zeros(())
     if count == 0:
         return sel.sum() * 0.0
     return sel.sum() / count
@@ -165,20 +180,31 @@ def pair_loss(
     pose: torch.Tensor,
     K: torch.Tensor,
     *,
-    use_ssim: bool = True,
+    ssim: bool = True,
     auto_mask: bool = True,
     self_mask: bool = True,
-    padding_mode: str = "border",
+    identity_clamp: bool = True,
+    grid: str = "aligned",
+    in_image: str = "tolerant",
+    padding: str = "border",
+    zeros_outside: str = "bilinear",
+    smooth: str = "disparity",
+    min_mask_entries: int = 0,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """SC-SfMLearner's ``compute_pairwise_loss`` (one direction, one scale).
 
     Warps ``ref_img`` into the target with ``tgt_depth`` and ``pose``; with
     ``diff_depth = geometry_consistency(projected_depth, sampled ref_depth)``:
 
-    * mask = in-bounds & z > 0, and with ``auto_mask`` also
-      ``l1_error(tgt, warped) < l1_error(tgt, ref)`` (L1 only, as SC-SfMLearner);
+    * mask = in the image (``in_image``), and with ``auto_mask`` also
+      ``l1_error(tgt, warped) < l1_error(tgt, ref)`` (L1 only, as SC-SfMLearner;
+      the second clamped only with ``identity_clamp``);
     * photo = photometric_error(tgt, warped), times ``1 - diff_depth`` with ``self_mask``;
-    * both returned as their mean over the mask (0, with a graph, if empty).
+    * both returned as their mean over the mask (:func:`mean_on_mask`, with
+      ``min_mask_entries``; the photometric mask counted over the colour channels).
+
+    The keywords are :class:`orbsfm.models.loss_options.LossOptions`'s (``smooth``
+    is accepted and not used here, so one dict of options serves every call).
 
     Args:
         tgt_img, ref_img: (B, 3, H, W).
@@ -191,17 +217,19 @@ def pair_loss(
     """
     check_shape("tgt_img", tgt_img, "(B, 3, H, W)", 4, {1: 3})
     _check_pair("tgt_img", tgt_img, "ref_img", ref_img, "(B, 3, H, W)")
-    b, _, h, w = tgt_img.shape
+    b, c, h, w = tgt_img.shape
     check_shape("tgt_depth", tgt_depth, f"(B, 1, {h}, {w}) with B = {b}", 4, {0: b, 1: 1, 2: h, 3: w})
-    warped, valid, z, sampled = inverse_warp_depth(ref_img, tgt_depth, ref_depth, pose, K, padding_mode)
+    warped, valid, z, sampled = inverse_warp_depth(ref_img, tgt_depth, ref_depth, pose, K, padding, grid=grid,
+                                                   in_image=in_image, zeros_outside=zeros_outside)
     diff_depth = geometry_consistency(z, sampled)
     mask = valid
     if auto_mask:
-        mask = mask & _auto_mask(l1_error(tgt_img, warped), l1_error(tgt_img, ref_img))
-    photo = photometric_error(tgt_img, warped, use_ssim)
+        mask = mask & _auto_mask(l1_error(tgt_img, warped), l1_error(tgt_img, ref_img, identity_clamp))
+    photo = photometric_error(tgt_img, warped, ssim)
     if self_mask:
         photo = photo * self_discovered_mask(diff_depth)
-    return mean_on_mask(photo, mask), mean_on_mask(diff_depth, mask)
+    return (mean_on_mask(photo, mask, min_mask_entries, channels=c),
+            mean_on_mask(diff_depth, mask, min_mask_entries))
 
 
 def _poses(poses, poses_inv) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
@@ -258,7 +286,7 @@ def snippet_loss(
         K: (B, 3, 3).
         poses_inv: ref -> target vectors in the same layout (unless ``poses`` is a dict).
         weights: (photo, smooth, geometry), default (1.0, 0.1, 0.5).
-        options: :func:`frame_pairs_loss`'s keywords (use_ssim, auto_mask, self_mask, padding_mode).
+        options: :func:`pair_loss`'s keywords (:class:`orbsfm.models.loss_options.LossOptions`).
 
     Returns:
         dict of scalars: total, photometric, smoothness, geometry.
@@ -279,17 +307,14 @@ def frame_pairs_loss(
     pair_poses: Mapping[tuple[int, int], tuple[torch.Tensor, torch.Tensor]],
     K: torch.Tensor,
     weights: tuple[float, float, float] = (PHOTO_WEIGHT, SMOOTH_WEIGHT, GEOMETRY_WEIGHT),
-    *,
-    use_ssim: bool = True,
-    auto_mask: bool = True,
-    self_mask: bool = True,
-    padding_mode: str = "border",
+    **options: Any,
 ) -> dict[str, torch.Tensor]:
     """The loss of a snippet over any scheme of frame pairs: training's and SOA's one loss.
 
     * photometric = sum over pairs (a, j) of pair(a <- j, D_a, pose a->j)[0] +
       pair(j <- a, D_j, pose j->a)[0] (summed, not averaged); geometry alike;
-    * smoothness = sum over the L frames f of edge_aware_smoothness(1 / D_f, img_f);
+    * smoothness = sum over the L frames f of edge_aware_smoothness(1 / D_f, img_f)
+      (of D_f with ``smooth="depth"``, as released);
     * total = w_photo photometric + w_smooth smoothness + w_geometry geometry.
 
     Training pairs the middle frame with each neighbour, ``{(1, 0), (1, 2)}``
@@ -297,24 +322,33 @@ def frame_pairs_loss(
     frame with the next (:func:`orbsfm.adapt.soa.snippet_losses`).
 
     Args:
-        imgs: (B, L, 3, H, W) RGB; depths: (B, L, 1, H, W) (> 0); K: (B, 3, 3).
+        imgs: (B, L, 3, H, W) the frames the loss compares; depths: (B, L, 1, H, W) (> 0); K: (B, 3, 3).
         pair_poses: {(a, j): (pose a -> j (B, 6), pose j -> a (B, 6))}, in summation order.
         weights: (photo, smooth, geometry).
+        options: :func:`pair_loss`'s keywords (:class:`orbsfm.models.loss_options.LossOptions`).
 
     Returns:
         dict of scalars: total, photometric, smoothness, geometry.
     """
-    opts = dict(use_ssim=use_ssim, auto_mask=auto_mask, self_mask=self_mask, padding_mode=padding_mode)
+    unknown = set(options) - set(_PAIR_OPTIONS)
+    if unknown:
+        raise InvalidValueError(f"unknown loss option(s) {sorted(unknown)}; allowed: {sorted(_PAIR_OPTIONS)}")
     photo = imgs.new_zeros(())
     geo = imgs.new_zeros(())
     frames: dict[int, tuple[torch.Tensor, torch.Tensor]] = {}  # one view a frame: one gradient sum for its depth
     for (a, j), (p_fwd, p_inv) in pair_poses.items():
         (img_a, depth_a), (img_j, depth_j) = (frames.setdefault(f, (imgs[:, f], depths[:, f])) for f in (a, j))
-        p1, g1 = pair_loss(img_a, img_j, depth_a, depth_j, p_fwd, K, **opts)
-        p2, g2 = pair_loss(img_j, img_a, depth_j, depth_a, p_inv, K, **opts)
+        p1, g1 = pair_loss(img_a, img_j, depth_a, depth_j, p_fwd, K, **options)
+        p2, g2 = pair_loss(img_j, img_a, depth_j, depth_a, p_inv, K, **options)
         photo = photo + p1 + p2
         geo = geo + g1 + g2
-    smooth = sum(edge_aware_smoothness(1.0 / depths[:, f], imgs[:, f]) for f in range(imgs.shape[1]))
+    on_depth = options.get("smooth", "disparity") == "depth"
+    smooth = sum(edge_aware_smoothness(depths[:, f] if on_depth else 1.0 / depths[:, f], imgs[:, f])
+                 for f in range(imgs.shape[1]))
     w_photo, w_smooth, w_geo = weights
     total = w_photo * photo + w_smooth * smooth + w_geo * geo
     return {"total": total, "photometric": photo, "smoothness": smooth, "geometry": geo}
+
+
+_PAIR_OPTIONS = tuple(p for p in inspect.signature(pair_loss).parameters
+                      if inspect.signature(pair_loss).parameters[p].kind is inspect.Parameter.KEYWORD_ONLY)

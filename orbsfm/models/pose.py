@@ -40,7 +40,8 @@ POSE_SCALE = 0.01
 class PoseDecoder(nn.Module):
     """SC-SfMLearner's pose decoder over one or more layer-4 maps.
 
-    Per input a 1x1 conv ``in_channels -> 256`` + ReLU (one conv per input;
+    Per input a 1x1 conv ``in_channels -> 256`` + ReLU (one conv per input, or
+    with ``shared_squeeze`` one conv for all, as the released attention PoseNet;
     with one input this is monodepth2's ``squeeze``), concatenation, then
     3x3 conv ``256 * num_inputs -> 256`` + ReLU, 3x3 conv ``256 -> 256`` + ReLU,
     1x1 conv ``256 -> 6``, spatial mean, times 0.01.
@@ -52,17 +53,21 @@ class PoseDecoder(nn.Module):
         scale: (translation, rotation) factors on the output, 0.01 both in
             SC-SfMLearner. A larger rotation factor makes a turn as cheap to
             express at initialisation as the sideways step it resembles.
+        shared_squeeze: one squeeze conv serves every input (``squeeze`` holds one
+            module), so a training step updates it once from all inputs' gradients.
     """
 
     def __init__(self, num_inputs: int = 1, in_channels: int = 512, hidden: int = 256,
-                 scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE)) -> None:
+                 scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), shared_squeeze: bool = False) -> None:
         super().__init__()
         if num_inputs < 1:
             raise InvalidValueError(f"num_inputs must be >= 1, got {num_inputs}")
         self.num_inputs = num_inputs
         self.in_channels = in_channels
         self.register_buffer("scale", torch.tensor([scale[0]] * 3 + [scale[1]] * 3), persistent=False)
-        self.squeeze = nn.ModuleList([nn.Conv2d(in_channels, hidden, kernel_size=1) for _ in range(num_inputs)])
+        self.shared_squeeze = shared_squeeze
+        self.squeeze = nn.ModuleList([nn.Conv2d(in_channels, hidden, kernel_size=1)
+                                      for _ in range(1 if shared_squeeze else num_inputs)])
         self.pose0 = nn.Conv2d(hidden * num_inputs, hidden, kernel_size=3, padding=1)
         self.pose1 = nn.Conv2d(hidden, hidden, kernel_size=3, padding=1)
         self.pose2 = nn.Conv2d(hidden, 6, kernel_size=1)
@@ -86,7 +91,8 @@ class PoseDecoder(nn.Module):
                     f"PoseDecoder expects {self.num_inputs} maps of shape (B, {self.in_channels}, h, w), "
                     f"all equal, got {[tuple(g.shape) for g in features]}"
                 )
-        x = torch.cat([self.relu(conv(f)) for conv, f in zip(self.squeeze, features)], dim=1)
+        convs = [self.squeeze[0]] * self.num_inputs if self.shared_squeeze else self.squeeze
+        x = torch.cat([self.relu(conv(f)) for conv, f in zip(convs, features)], dim=1)
         x = self.relu(self.pose0(x))
         x = self.relu(self.pose1(x))
         x = self.pose2(x)
@@ -180,9 +186,10 @@ class _PoseNet(nn.Module):
 
     def __init__(self, pretrained_path: str | Path | None = None, width: float = 1.0,
                  scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), antisymmetric: bool = False,
-                 mirror: bool = False) -> None:
+                 mirror: bool = False, shared_squeeze: bool = False) -> None:
         super().__init__()
         self.antisymmetric, self.mirror = antisymmetric, mirror
+        self.shared_squeeze = shared_squeeze  # read by the two-input decoder (attention) only
         self._build(pretrained_path, width, tuple(scale))
 
     def _build(self, pretrained_path: str | Path | None, width: float, scale: tuple[float, float]) -> None:
@@ -395,7 +402,8 @@ class PoseNetAttention(_PoseNet):
                                           sparse_from=0, flag_channels=(0, ORB_CHANNELS))
         c = self.rgb_encoder.num_ch_enc[-1]
         self.attention = CrossAttention(channels=c, dim=int(128 * width), heads=8)
-        self.decoder = PoseDecoder(num_inputs=2, in_channels=c, hidden=int(256 * width), scale=scale)
+        self.decoder = PoseDecoder(num_inputs=2, in_channels=c, hidden=int(256 * width), scale=scale,
+                                   shared_squeeze=self.shared_squeeze)
 
     def forward(
         self, rgb_pair: torch.Tensor, orb_pair: torch.Tensor, return_attention: bool = False
@@ -440,7 +448,7 @@ POSENETS = {"baseline": PoseNetBaseline, "concat": PoseNetConcat, "attention": P
 
 def make_posenet(kind: str, pretrained_path: str | Path | None = None, width: float = 1.0,
                  scale: tuple[float, float] = (POSE_SCALE, POSE_SCALE), antisymmetric: bool = False,
-                 mirror: bool = False) -> nn.Module:
+                 mirror: bool = False, shared_squeeze: bool = False) -> nn.Module:
     """The pose network named ``kind``.
 
     Args:
@@ -450,6 +458,8 @@ def make_posenet(kind: str, pretrained_path: str | Path | None = None, width: fl
         scale: (translation, rotation) output factors (see :class:`PoseDecoder`).
         antisymmetric: pose(s, t) = -pose(t, s) by construction (see :class:`_PoseNet`).
         mirror: pose of mirrored frames = mirrored pose, by construction.
+        shared_squeeze: the attention PoseNet's decoder applies one squeeze conv to
+            both its inputs (released) instead of one each; no effect on the others.
 
     Returns:
         the network; ``net(rgb_pair (B, 6, H, W), orb_pair (B, 66, H, W)) -> (B, 6)``.
@@ -457,4 +467,4 @@ def make_posenet(kind: str, pretrained_path: str | Path | None = None, width: fl
     if kind not in POSENETS:
         raise InvalidValueError(f"pose network kind must be one of {sorted(POSENETS)}, got {kind!r}")
     return POSENETS[kind](pretrained_path=pretrained_path, width=width, scale=tuple(scale),
-                          antisymmetric=antisymmetric, mirror=mirror)
+                          antisymmetric=antisymmetric, mirror=mirror, shared_squeeze=shared_squeeze)

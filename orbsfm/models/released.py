@@ -7,9 +7,10 @@ saves ``{"epoch": int, "state_dict": ...}`` per network (``dispnet_*.pth.tar``,
 names; only two things differ beyond names, and both are handled here:
 
 * the attention PoseNet's decoder applies ONE squeeze conv to both of its
-  inputs (RGB layer 4 and the attention output); ours has one per input, so
-  the shared weights are copied into both (identical outputs; under further
-  training the two copies would be updated separately);
+  inputs (RGB layer 4 and the attention output); ours does too when built with
+  ``shared_squeeze`` (what :func:`import_released` builds), else the shared
+  weights are copied into one conv per input (identical outputs, but further
+  training or SOA would update the two copies apart);
 * the concat PoseNet stacks each frame as [rgb (3), orb (33)], so its 72 input
   channels are ``[rgb_t, orb_t, rgb_s, orb_s]``; ours are
   ``[rgb_t, rgb_s, orb_t, orb_s]``, so conv1's input channels are permuted.
@@ -65,12 +66,15 @@ def _released_state(path: str | Path) -> dict[str, torch.Tensor]:
     return {k.removeprefix("module."): v for k, v in state.items()}
 
 
-def convert_pose(state: Mapping[str, torch.Tensor], posenet: str) -> dict[str, torch.Tensor]:
+def convert_pose(state: Mapping[str, torch.Tensor], posenet: str, shared_squeeze: bool = True
+                 ) -> dict[str, torch.Tensor]:
     """A released PoseNet state dict under this project's names.
 
     Args:
         state: the released ``state_dict``.
         posenet: "baseline", "concat" or "attention".
+        shared_squeeze: for a PoseNet built with one squeeze conv (the released
+            structure); False copies it into each of the attention decoder's two.
 
     Raises:
         KeyError: a released key with no counterpart (the message names it).
@@ -82,7 +86,7 @@ def convert_pose(state: Mapping[str, torch.Tensor], posenet: str) -> dict[str, t
             continue
         if key.startswith("decoder.net.0."):
             suffix = key.removeprefix("decoder.net.0.")
-            for i in range(2 if posenet == "attention" else 1):
+            for i in range(2 if posenet == "attention" and not shared_squeeze else 1):
                 out[f"decoder.squeeze.{i}.{suffix}"] = value.clone()
             continue
         new = _rename(key, rules)
@@ -127,11 +131,12 @@ def convert_depth(state: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
 
 def import_released(pose_path: str | Path, disp_path: str | Path, posenet: str,
                     depth_encoder: int) -> tuple[torch.nn.Module, torch.nn.Module]:
-    """(depth_net, pose_net) holding the released weights, loaded strictly."""
+    """(depth_net, pose_net) holding the released weights, loaded strictly; the attention
+    PoseNet with the released single squeeze conv."""
     from orbsfm.models.depth import DepthNet
     from orbsfm.models.pose import make_posenet
 
-    depth_net, pose_net = DepthNet(depth_encoder), make_posenet(posenet)
+    depth_net, pose_net = DepthNet(depth_encoder), make_posenet(posenet, shared_squeeze=True)
     for net, path, convert in ((pose_net, pose_path, lambda s: convert_pose(s, posenet)),
                                (depth_net, disp_path, convert_depth)):
         try:

@@ -7,9 +7,12 @@ from dataclasses import asdict, dataclass, field
 from typing import Any, Mapping
 
 from orbsfm.errors import InvalidValueError, dataclass_from_mapping
+from orbsfm.models.loss_options import RELEASED_LOSS, LossOptions
 
 POSENETS = ("baseline", "concat", "attention")
 LR_SCHEDULES = ("constant", "cosine")
+FLIP_CX = ("w-1-cx", "w-cx")
+DEPTH_BATCHES = ("snippet", "frame")
 
 
 @dataclass(frozen=True)
@@ -33,7 +36,17 @@ class DensifyOptions:
 @dataclass(frozen=True)
 class RunOptions:
     """One training run. Paper settings: attention PoseNet, ResNet-50 DepthNet,
-    Adam 1e-4, batch 4, 200,000 iterations, horizontal flip, 832x256."""
+    Adam 1e-4, batch 4, 200,000 iterations, horizontal flip, 832x256.
+
+    The released code's behaviours beside this project's (``config/kitti.yaml``
+    sets the released ones): ``loss`` (:class:`LossOptions`); ``flip_cx``, the
+    principal point of a flipped frame, ``w-1-cx`` (the mirror of pixel centres)
+    or ``w-cx`` (released); ``depth_batches``, the DepthNet run on all the
+    snippets' frames as one batch (``snippet``) or on one frame position at a
+    time, target first (``frame``, released: BatchNorm sees other statistics);
+    ``pose_shared_squeeze``, one 1x1 squeeze conv for both inputs of the
+    attention PoseNet's decoder (released) or one conv each.
+    """
 
     posenet: str = "attention"
     depth_encoder: int = 50
@@ -52,7 +65,10 @@ class RunOptions:
     flip: bool = True
     snippet_length: int = 3
     loss_scales: int = 1
-    auto_mask: bool = True
+    loss: LossOptions = field(default_factory=LossOptions)
+    flip_cx: str = "w-1-cx"
+    depth_batches: str = "snippet"
+    pose_shared_squeeze: bool = False
     weights: LossWeights = field(default_factory=LossWeights)
     densify: DensifyOptions = field(default_factory=DensifyOptions)
     val_every: int = 1000
@@ -87,6 +103,10 @@ class RunOptions:
             raise InvalidValueError(f"best must be 'val' (lowest validation loss) or 'last', got {self.best!r}")
         if not 1 <= self.loss_scales <= 4:
             raise InvalidValueError(f"loss_scales must be 1..4 (the DepthNet's output scales), got {self.loss_scales}")
+        if self.flip_cx not in FLIP_CX:
+            raise InvalidValueError(f"flip_cx must be one of {FLIP_CX}, got {self.flip_cx!r}")
+        if self.depth_batches not in DEPTH_BATCHES:
+            raise InvalidValueError(f"depth_batches must be one of {DEPTH_BATCHES}, got {self.depth_batches!r}")
         if self.snippet_length != 3:
             raise InvalidValueError("training snippets have 3 frames (target in the middle)")
         if min(self.iterations, self.batch_size, self.val_every, self.checkpoint_every) < 1:
@@ -119,8 +139,19 @@ class RunOptions:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> "RunOptions":
+        values = dict(values)
+        if "auto_mask" in values:  # checkpoints written before the loss options had their own group
+            values["loss"] = {**values.get("loss", {}), "auto_mask": values.pop("auto_mask")}
         return dataclass_from_mapping(cls, values, "training option",
-                                      {"weights": LossWeights, "densify": DensifyOptions})
+                                      {"weights": LossWeights, "densify": DensifyOptions, "loss": LossOptions})
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+# The released code's training behaviours (scripts/train.sh of SG-VO @ 1502032), as overrides of
+# the options: what config/kitti.yaml sets and import-checkpoint records for the released weights.
+RELEASED_TRAINING: dict[str, Any] = {
+    "loss": RELEASED_LOSS, "flip_cx": "w-cx", "depth_batches": "frame", "pose_shared_squeeze": True,
+    "densify": DensifyOptions(flag_value=1 / 255, rounding="trunc", collisions="last"),
+}

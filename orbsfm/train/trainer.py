@@ -36,6 +36,32 @@ log = logging.getLogger(__name__)
 LOSS_TERMS = ("total", "photometric", "smoothness", "geometry")
 
 
+def predict_depths(depth_net: torch.nn.Module, net_rgb: torch.Tensor, scales: int = 1, batches: str = "snippet",
+                   target: int = 0) -> list[torch.Tensor]:
+    """Depths of every frame of a batch of snippets at the ``scales`` finest decoder scales.
+
+    Args:
+        net_rgb: (B, L, 3, H, W) normalised frames.
+        batches: "snippet" runs the DepthNet once on all B * L frames; "frame" once
+            per frame position, ``target`` first, then the others in order (the
+            released ``compute_depth``: in train mode BatchNorm sees each position's
+            statistics apart).
+
+    Returns:
+        scale s: (B, L, 1, H / 2^s, W / 2^s) = 1 / disparity, full scale first.
+    """
+    b, l = net_rgb.shape[:2]
+    if batches == "snippet":
+        disps = depth_net(net_rgb.flatten(0, 1), all_scales=scales > 1)
+        disps = disps[:scales] if isinstance(disps, list) else [disps]
+        return [(1.0 / d).view(b, l, 1, *d.shape[-2:]) for d in disps]
+    per_frame: dict[int, list[torch.Tensor]] = {}
+    for f in [target, *(i for i in range(l) if i != target)]:
+        d = depth_net(net_rgb[:, f], all_scales=scales > 1)
+        per_frame[f] = d[:scales] if isinstance(d, list) else [d]
+    return [torch.stack([1.0 / per_frame[f][s] for f in range(l)], 1) for s in range(len(per_frame[target]))]
+
+
 class TrainingDiverged(OrbsfmError):
     """A loss became NaN or infinite."""
 
@@ -90,16 +116,13 @@ class Trainer:
                     rgb[i] = rgb[i].flip(-1)
                     if orb is not None:  # flip the finished map, as the released code does
                         orb[i] = orb[i].flip(-1)
-            K[flip, 0, 2] = (w - 1) - K[flip, 0, 2]
+            K[flip, 0, 2] = (w if self.opt.flip_cx == "w-cx" else w - 1) - K[flip, 0, 2]
         return {"rgb": rgb, "net_rgb": normalize_rgb(rgb), "orb": orb, "K": K}
 
     def predict_depths(self, net_rgb: torch.Tensor) -> list[torch.Tensor]:
         """(B, L, 3, H, W) -> depths at the ``loss_scales`` finest decoder scales,
         scale s (B, L, 1, H/2^s, W/2^s) = 1 / disparity, full scale first."""
-        b, l = net_rgb.shape[:2]
-        disps = self.depth_net(net_rgb.flatten(0, 1), all_scales=self.opt.loss_scales > 1)
-        disps = disps[: self.opt.loss_scales] if isinstance(disps, list) else [disps]
-        return [(1.0 / d).view(b, l, 1, *d.shape[-2:]) for d in disps]
+        return predict_depths(self.depth_net, net_rgb, self.opt.loss_scales, self.opt.depth_batches, target=1)
 
     def predict_poses(self, net_rgb: torch.Tensor, orb: torch.Tensor | None) -> dict[str, torch.Tensor]:
         """Forward (target -> reference) and inverse (reference -> target) poses, (B, 6) each,
@@ -119,20 +142,39 @@ class Trainer:
         return out
 
     def compute_losses(self, inputs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        """The snippet loss, averaged over the ``loss_scales`` scales.
+        """The snippet loss over the ``loss_scales`` scales.
 
-        Scale s compares the RGB snippet area-downsampled by 2^s, with the
-        intrinsics scaled to match, under the decoder's disparity at that scale
-        (SfMLearner's multi-scale loss): a coarse scale sees a large image
-        motion as a small one, inside the reach of the bilinear warp's gradient.
+        With ``loss.scale_mode`` "images", scale s compares the snippet
+        area-downsampled by 2^s, with the intrinsics scaled to match, under the
+        decoder's disparity at that scale, and the scales are averaged
+        (SfMLearner's multi-scale loss): a coarse scale sees a large image motion
+        as a small one, inside the reach of the bilinear warp's gradient. With
+        "upsampled_depth" (released) every scale's depth is upsampled to full size,
+        the photometric and geometry terms are summed over scales and the
+        smoothness is taken at scale 0 only. ``loss.images`` picks the frames the
+        loss compares: [0, 1] or the networks' normalised ones (released).
         """
         from orbsfm.models.losses import snippet_loss
 
         depths = self.predict_depths(inputs["net_rgb"])
         poses = self.predict_poses(inputs["net_rgb"], inputs["orb"])
-        w = self.opt.weights
-        rgb, K = inputs["rgb"], inputs["K"]
+        w, lo = self.opt.weights, self.opt.loss
+        rgb = inputs["net_rgb"] if lo.images == "normalised" else inputs["rgb"]
+        K, options = inputs["K"], lo.pair_options()
         total: dict[str, torch.Tensor] = {}
+        if lo.scale_mode == "upsampled_depth":
+            b, l, _, h, wd = rgb.shape
+            for s, depth in enumerate(depths):
+                if s:
+                    depth = torch.nn.functional.interpolate(depth.flatten(0, 1), (h, wd), mode="nearest")
+                    depth = depth.view(b, l, 1, h, wd)
+                losses = snippet_loss(rgb, depth, poses, K, weights=(w.photometric, w.smoothness, w.geometry),
+                                      **options)
+                for k in ("photometric", "geometry") + (("smoothness",) if s == 0 else ()):
+                    total[k] = total[k] + losses[k] if k in total else losses[k]
+            total["total"] = w.photometric * total["photometric"] + w.smoothness * total["smoothness"] \
+                + w.geometry * total["geometry"]
+            return total
         for s, depth in enumerate(depths):
             if s:
                 b, l = rgb.shape[:2]
@@ -141,7 +183,7 @@ class Trainer:
                 K[:, :2, :2] /= 2
                 K[:, :2, 2] = (K[:, :2, 2] + 0.5) / 2 - 0.5
             losses = snippet_loss(rgb, depth, poses, K, weights=(w.photometric, w.smoothness / 2**s, w.geometry),
-                                  auto_mask=self.opt.auto_mask)
+                                  **options)
             for k, v in losses.items():
                 total[k] = total.get(k, 0) + v / len(depths)
         return total

@@ -5,6 +5,23 @@ additionalProperties: false
 required: [datasets, prepare, orb]
 
 $defs:
+  loss:
+    type: object
+    additionalProperties: false
+    description: "how the self-supervised loss is computed (orbsfm.models.loss_options.LossOptions; README, 'Released behaviours')"
+    properties:
+      images: {enum: [unit, normalised], description: "frames the loss compares: [0, 1], or the networks' (x - 0.45) / 0.225 (released)"}
+      ssim: {type: boolean, description: "0.15 L1 + 0.85 SSIM (else L1 alone)"}
+      self_mask: {type: boolean, description: "weight the photometric error by 1 - depth difference"}
+      auto_mask: {type: boolean, description: "ignore pixels the warp does not improve (monodepth2's auto-mask); off lets still frames teach 'no motion'"}
+      identity_clamp: {type: boolean, description: "clamp the unwarped error to [0, 1] as the warped one (released: not)"}
+      grid: {enum: [aligned, half_pixel], description: "sampling grid: consistent, or normalised for align_corners=True and sampled with False (released)"}
+      in_image: {enum: [tolerant, strict], description: "in-image test: 1e-3 px tolerance and z > 1e-3, or exact with z clamped (released)"}
+      padding: {enum: [border, zeros], description: "grid_sample padding (released train.sh: border)"}
+      zeros_outside: {enum: [bilinear, exact], description: "with zeros padding, out-of-range samples mixed bilinearly or exactly 0 (released)"}
+      smooth: {enum: [disparity, depth], description: "edge-aware smoothness on mean-normalised disparity, or depth (released)"}
+      min_mask_entries: {type: integer, minimum: 0, description: "a masked mean counts only above this many mask entries, else 0 with no gradient (released: 10000)"}
+      scale_mode: {enum: [images, upsampled_depth], description: "several loss scales: downsampled frames, averaged; or depth upsampled to full size, summed, smoothness at scale 0 (released)"}
   run:
     type: object
     additionalProperties: false
@@ -20,7 +37,10 @@ $defs:
       iterations: {type: integer, minimum: 1}
       batch_size: {type: integer, minimum: 1}
       lr: {type: number, exclusiveMinimum: 0}
-      auto_mask: {type: boolean, description: "ignore pixels the warp does not improve (monodepth2's auto-mask); off lets still frames teach 'no motion'"}
+      loss: {$ref: "#/$defs/loss"}
+      flip_cx: {enum: [w-1-cx, w-cx], description: "principal point of a flipped frame: the mirror of pixel centres, or w - cx (released)"}
+      depth_batches: {enum: [snippet, frame], description: "DepthNet on all frames as one batch, or one frame position at a time, target first (released)"}
+      pose_shared_squeeze: {type: boolean, description: "one squeeze conv for both inputs of the attention PoseNet's decoder (released), else one each"}
       loss_scales: {type: integer, minimum: 1, maximum: 4, description: "photometric loss at the DepthNet's 1..4 finest scales (SfMLearner); 1 = SC-SfMLearner"}
       warmup: {type: integer, minimum: 0, description: "iterations of linear learning-rate warm-up"}
       lr_schedule: {enum: [constant, cosine], description: "after the warm-up: constant, or a cosine decay to 0"}
@@ -69,8 +89,11 @@ $defs:
           photometric: {type: number, minimum: 0}
           smoothness: {type: number, minimum: 0}
           geometry: {type: number, minimum: 0}
-      adapt: {enum: [all, decoders]}
-      reset_optimizer: {type: boolean}
+      loss: {$ref: "#/$defs/loss"}
+      depth_batches: {enum: [snippet, frame], description: "DepthNet on the snippet as one batch, or one frame at a time, target first (released)"}
+      adapt: {enum: [all, decoders, except_encoders], description: "all parameters; the decoders only (released --part); or all but the encoders"}
+      reset_optimizer: {enum: [snippet, sequence, when_selective], description: "a new Adam per snippet, one per sequence, or per snippet only with selection (released)"}
+      unselected_update: {enum: [drop_last, every_pass], description: "without selection: no step after the last pass, or a step after every pass and the pose from one more look (released)"}
       batchnorm: {enum: [train, eval]}
       pairs: {enum: [target_first, consecutive]}
   size:
