@@ -10,7 +10,9 @@ defaults, ``--jobs`` single-threaded runs at a time, and scores the last
 weights on the unseen routes. A variant overrides defaults (``--variant cosine
 lr_schedule=cosine``); "default" is run too unless ``--no-default``. Prints one JSON line a run,
 then per variant and PoseNet the mean and worst ATE / guess over seeds and
-routes, how many routes beat the guess, and the worst turn error.
+routes, how many routes beat the guess, the worst turn error and the lowest
+direction of travel (below 0: a model that learned to drive backwards, which a
+7-DoF alignment can still rotate onto the truth).
 """
 
 from __future__ import annotations
@@ -78,7 +80,8 @@ def main() -> None:
             print(json.dumps({"variant": name, "posenet": posenet, "runs": len(routes) // 3,
                               "mean_ate_ratio": round(sum(ratios) / len(ratios), 3),
                               "worst_ate_ratio": max(ratios), "beat_guess": f"{sum(x < 1 for x in ratios)}/{len(ratios)}",
-                              "worst_turn_error": max(r["turn_error"] for r in routes)}), flush=True)
+                              "worst_turn_error": max(r["turn_error"] for r in routes),
+                              "min_forward": min(r["forward"] for r in routes)}), flush=True)
 
 
 if __name__ == "__main__":

@@ -92,15 +92,84 @@ def test_soa_lowers_the_self_supervised_loss_on_fog(fog_runs):
     assert soa < 0.97 * base, (soa, base)
 
 
-def test_decoders_only_leaves_the_encoders_untouched(scene):
+@pytest.mark.parametrize("adapt, attention_moves", [("decoders", False), ("except_encoders", True)])
+def test_decoders_only_leaves_the_encoders_and_the_attention_untouched(scene, adapt, attention_moves):
+    # "decoders" is the released --part (names holding "decoder"); "except_encoders" adapts the attention too
     depth_net, pose_net, _ = load_networks(scene["checkpoint"])
-    before = {k: v.clone() for k, v in pose_net.state_dict().items()}
+    before = {k: v.clone() for k, v in [*pose_net.state_dict().items(),
+                                        *(("depth." + k, v) for k, v in depth_net.state_dict().items())]}
     p, o = scene["fog"]
     adapt_sequence(depth_net, pose_net, SnippetDataset([p], [o], length=3),
-                   SoaOptions(iterations=1, adapt="decoders", batchnorm="eval", selective=False))
-    after = pose_net.state_dict()
+                   SoaOptions(iterations=1, adapt=adapt, batchnorm="eval", selective=False))
+    after = {**pose_net.state_dict(), **{"depth." + k: v for k, v in depth_net.state_dict().items()}}
     assert all(torch.equal(before[k], after[k]) for k in before if "encoder" in k)
     assert any(not torch.equal(before[k], after[k]) for k in before if k.startswith("decoder"))
+    assert any(not torch.equal(before[k], after[k]) for k in before if k.startswith("depth.decoder"))
+    moved = [not torch.equal(before[k], after[k]) for k in before if k.startswith("attention.")]
+    assert any(moved) == attention_moves
+
+
+class _AdamCount:
+    """Counts the Adams built and the steps taken while SOA runs."""
+
+    def __init__(self, monkeypatch):
+        self.built, self.steps = 0, 0
+        real_init, real_step = torch.optim.Adam.__init__, torch.optim.Adam.step
+        counter = self
+
+        def init(opt, *a, **k):
+            counter.built += 1
+            real_init(opt, *a, **k)
+
+        def step(opt, *a, **k):
+            counter.steps += 1
+            return real_step(opt, *a, **k)
+
+        monkeypatch.setattr(torch.optim.Adam, "__init__", init)
+        monkeypatch.setattr(torch.optim.Adam, "step", step)
+
+
+@pytest.mark.parametrize("selective, reset, update, built, steps_a_snippet", [
+    (True, "when_selective", "every_pass", 1 + (FRAMES - 2), 1),   # released --select-best 1: look, step, look
+    (False, "when_selective", "every_pass", 1, 2),                 # released --select-best 0: one Adam, 2 steps
+    (False, "snippet", "drop_last", 1 + (FRAMES - 2), 1),          # orbsfm: a new Adam a snippet, last step dropped
+    (False, "sequence", "drop_last", 1, 1),
+])
+def test_the_soa_loop_builds_and_steps_adam_as_each_setting_says(scene, monkeypatch, selective, reset, update,
+                                                                 built, steps_a_snippet):
+    count = _AdamCount(monkeypatch)
+    _, rec = _run(scene, SoaOptions(iterations=1, selective=selective, reset_optimizer=reset,
+                                    unselected_update=update, batchnorm="eval"))
+    assert (count.built, count.steps) == (built, steps_a_snippet * (FRAMES - 2))
+    if not selective and update == "every_pass":  # the pose is the final weights' look, one past the 2 passes
+        assert (rec.selected[rec.adapted] == 2).all()
+
+
+def test_without_selection_every_pass_takes_the_pose_of_the_final_weights(scene):
+    from orbsfm.infer.trajectory import batch_inputs
+
+    depth_net, pose_net, _ = load_networks(scene["checkpoint"])
+    p, o = scene["fog"]
+    snippets = SnippetDataset([p], [o], length=3)
+    options = SoaOptions(iterations=1, selective=False, reset_optimizer="when_selective", unselected_update="every_pass",
+                         batchnorm="eval")
+    vec, rec = adapt_sequence(depth_net, pose_net, snippets, options)
+    last = int(rec.adapted.nonzero()[0][-1])
+    _, net, orb, _ = batch_inputs([snippets[last]], "cpu")
+    with torch.no_grad():  # after the sequence the networks hold the last snippet's final weights
+        pose = pose_net(torch.cat([net[:, 0], net[:, 1]], 1), torch.cat([orb[:, 0], orb[:, 1]], 1))
+    assert np.allclose(vec[last], pose.double().numpy()[0], rtol=1e-6, atol=1e-9)
+
+
+def test_soa_takes_the_training_loss_options(scene):
+    from orbsfm.models.loss_options import RELEASED_LOSS
+
+    plain = _run(scene, SoaOptions(iterations=0, batchnorm="eval"))[1]
+    released = _run(scene, SoaOptions(iterations=0, batchnorm="eval", loss=RELEASED_LOSS, depth_batches="frame"))[1]
+    # the same weights look (no step): the poses are equal, the loss is the released one (on normalised
+    # frames, larger; measured 1.14-1.66x here: the [0, 1] clamp caps the L1 at 1)
+    ratio = released.losses[released.adapted, 0] / plain.losses[plain.adapted, 0]
+    assert np.all(ratio > 1.1) and np.allclose(released.vectors, plain.vectors)
 
 
 def test_consecutive_pairs_warp_each_frame_against_the_next(scene):
@@ -134,6 +203,11 @@ def test_adapt_id_names_every_option():
         SoaOptions.from_mapping({"iteration": 3})
     with pytest.raises(ValueError, match="selection_loss"):
         SoaOptions(selection_loss="ssim")
+    # settings written when reset_optimizer was a yes / no still read
+    assert SoaOptions.from_mapping({"reset_optimizer": False}).reset_optimizer == "sequence"
+    assert SoaOptions.from_mapping({"reset_optimizer": True}) == SoaOptions()
+    with pytest.raises(ValueError, match="unselected_update must be one of"):
+        SoaOptions(unselected_update="never")
 
 
 def test_infer_and_adapt_commands_write_poses_and_records(scene, tmp_path):

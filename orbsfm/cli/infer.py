@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
         n = len(rec.selected)
         kept = rec.selected[rec.adapted]
         print(f"{args.out}: SOA on {int(rec.adapted.sum())} of {n} pairs; pass kept per snippet: "
-              + ", ".join(f"{i}: {int((kept == i).sum())}" for i in range(opt.iterations + 1)))
+              + ", ".join(f"{i}: {int((kept == i).sum())}" for i in sorted(set(kept.tolist()))))
     if args.record:
         _write_record(Path(args.record), pred, attrs, groups, record)
     write_pose_file(args.out, pred.poses, record=record)

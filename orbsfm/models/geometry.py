@@ -201,11 +201,17 @@ def sample(img: torch.Tensor, pixel_coords: torch.Tensor, padding_mode: str = "b
     """
     check_shape("img", img, "(B, C, H, W)", 4)
     check_shape("pixel_coords", pixel_coords, "(B, H', W', 2)", 4, {0: img.shape[0], 3: 2})
+    h, w = img.shape[-2:]
+    return sample_normalised(img, normalised_grid(pixel_coords, h, w, img.dtype), padding_mode, grid, zeros_outside)
+
+
+def sample_normalised(img: torch.Tensor, g: torch.Tensor, padding_mode: str = "border", grid: str = "aligned",
+                      zeros_outside: str = "bilinear") -> torch.Tensor:
+    """:func:`sample` at grid_sample's [-1, 1] coordinates ``g`` (B, H', W', 2) (normalised for
+    ``align_corners=True``, as :func:`normalised_grid` makes them)."""
     _check_padding(padding_mode)
     if grid not in GRIDS:
         raise InvalidValueError(f"grid must be one of {GRIDS}, got {grid!r}")
-    h, w = img.shape[-2:]
-    g = normalised_grid(pixel_coords, h, w, img.dtype)
     if padding_mode == "zeros" and zeros_outside == "exact":
         g = torch.where((g > 1) | (g < -1), torch.full_like(g, 2.0), g)
     return F.grid_sample(img, g, mode="bilinear", padding_mode=padding_mode, align_corners=grid == "aligned")
@@ -213,10 +219,13 @@ def sample(img: torch.Tensor, pixel_coords: torch.Tensor, padding_mode: str = "b
 
 def _reproject(depth: torch.Tensor, pose: torch.Tensor, K: torch.Tensor,
                in_image: str = "tolerant") -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Target pixels -> (pixel_coords (B, H, W, 2), z (B, 1, H, W), valid (B, 1, H, W)) in the reference view.
+    """Target pixels -> (grid (B, H, W, 2) normalised as :func:`normalised_grid`, z (B, 1, H, W),
+    valid (B, 1, H, W)) in the reference view.
 
     ``in_image="tolerant"``: valid = inside the image up to 1e-3 px and z > 1e-3.
-    ``"strict"`` (released): valid = normalised coordinates inside [-1, 1], z clamped at 1e-3, no z test.
+    ``"strict"``: the released projection, float operation for float operation
+    (``K [R | t]`` as one matrix, ``x = 2 (X / Z) / (W - 1) - 1`` with Z clamped at
+    1e-3); valid = inside [-1, 1], no z test; z returned clamped.
     """
     check_shape("depth", depth, "(B, 1, H, W)", 4, {1: 1})
     b, _, h, w = depth.shape
@@ -226,12 +235,16 @@ def _reproject(depth: torch.Tensor, pose: torch.Tensor, K: torch.Tensor,
         raise InvalidValueError(f"in_image must be one of {IN_IMAGE}, got {in_image!r}")
     K = K.to(depth.dtype)
     points = backproject(depth, torch.linalg.inv(K))
-    pixel_coords, z = project(points, K, pose_vec2mat(pose.to(depth.dtype)))
+    T = pose_vec2mat(pose.to(depth.dtype))
     if in_image == "strict":
-        valid = (normalised_grid(pixel_coords, h, w, depth.dtype).abs().amax(-1) <= 1).unsqueeze(1)
-        return pixel_coords, z.clamp(min=Z_EPS), valid
+        P = K @ T
+        cam = P[:, :, :3] @ points.reshape(b, 3, h * w) + P[:, :, 3:]
+        z = cam[:, 2].clamp(min=Z_EPS)
+        g = torch.stack([2 * (cam[:, 0] / z) / (w - 1) - 1, 2 * (cam[:, 1] / z) / (h - 1) - 1], 2).reshape(b, h, w, 2)
+        return g, z.reshape(b, 1, h, w), (g.abs().amax(-1) <= 1).unsqueeze(1)
+    pixel_coords, z = project(points, K, T)
     valid = in_bounds(pixel_coords, h, w) & (z > Z_EPS)
-    return pixel_coords, z, valid
+    return normalised_grid(pixel_coords, h, w, depth.dtype), z, valid
 
 
 def inverse_warp(
@@ -259,8 +272,8 @@ def inverse_warp(
     b, _, h, w = depth.shape
     check_shape("img", img, f"(B, C, {h}, {w}) with B = {b}", 4, {0: b, 2: h, 3: w})
     _check_padding(padding_mode)
-    pixel_coords, z, valid = _reproject(depth, pose, K)
-    return sample(img, pixel_coords, padding_mode), valid, z
+    g, z, valid = _reproject(depth, pose, K)
+    return sample_normalised(img, g, padding_mode), valid, z
 
 
 def inverse_warp_depth(
@@ -298,6 +311,6 @@ def inverse_warp_depth(
     check_shape("img", img, f"(B, C, {h}, {w}) with B = {b}", 4, {0: b, 2: h, 3: w})
     check_shape("ref_depth", ref_depth, f"(B, 1, {h}, {w}) with B = {b}", 4, {0: b, 1: 1, 2: h, 3: w})
     _check_padding(padding_mode)
-    pixel_coords, z, valid = _reproject(depth, pose, K, in_image)
+    g, z, valid = _reproject(depth, pose, K, in_image)
     how = dict(padding_mode=padding_mode, grid=grid, zeros_outside=zeros_outside)
-    return sample(img, pixel_coords, **how), valid, z, sample(ref_depth, pixel_coords, **how)
+    return sample_normalised(img, g, **how), valid, z, sample_normalised(ref_depth, g, **how)
