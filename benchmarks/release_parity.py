@@ -7,11 +7,12 @@
 ``loss_functions.py``, ``inverse_warp.py``, ``custom_transforms.py``, ``utils.py``,
 ``models/`` and ``test_vo_online.py`` are imported from there, never copied);
 ``--deps`` a pip ``--target`` folder with what it imports that orbsfm does not
-(einops, path, imageio, scikit-image, blessings, progressbar2). Run it in a
+(einops, path, imageio, scikit-image with scipy, blessings, progressbar2). Run it in a
 scratch folder outside the repository, e.g.::
 
     git -C <mirror> show 1502032:<file> ...   # every .py / .sh of the release into /tmp/sgvo
-    .venv/bin/pip install --target /tmp/sgvo-deps einops path imageio scikit-image blessings progressbar2
+    .venv/bin/pip install --target /tmp/sgvo-deps einops path imageio scikit-image scipy blessings progressbar2
+    # then remove the numpy and packaging it brought along (the venv's own are used)
 
 The release no longer imports on current libraries, so three shims are applied
 in this process, none of which changes what it computes: matplotlib's removed
@@ -261,6 +262,9 @@ def release_batch(items, flips):
     return torch.stack(tgt), [torch.stack(r) for r in refs], torch.stack(intr)
 
 
+AUTO_MASK = 1  # train.sh's --with-auto-mask; --auto-mask-off sets 0 here and auto_mask false on orbsfm's side
+
+
 def release_step(disp, pose, tgt, refs, K, weights, lr, step: bool = True, _look: bool = False):
     """train.py's train() body for one batch, with its functions: depths, poses, losses, Adam."""
     import torch
@@ -276,8 +280,8 @@ def release_step(disp, pose, tgt, refs, K, weights, lr, step: bool = True, _look
     tgt_depth, ref_depths = compute_depth(disp, tgt3, refs3)
     poses, poses_inv = compute_pose_with_inv(pose, tgt, refs)
     # scripts/train.sh: --num-scales 1 --with-ssim 1 --with-mask 1 --with-auto-mask 1 --padding-mode border
-    l1, l3 = compute_photo_and_geometry_loss(tgt3, refs3, K, tgt_depth, ref_depths, poses, poses_inv, 1, 1, 1, 1,
-                                             "border")
+    l1, l3 = compute_photo_and_geometry_loss(tgt3, refs3, K, tgt_depth, ref_depths, poses, poses_inv, 1, 1, 1,
+                                             AUTO_MASK, "border")
     l2 = compute_smooth_loss(tgt_depth, tgt3, ref_depths, refs3)
     loss = weights.photometric * l1 + weights.smoothness * l2 + weights.geometry * l3
     if not _look:  # train.py's build_optimizer: two groups, betas (--momentum 0.9, --beta 0.999), no weight decay
@@ -365,17 +369,22 @@ def part_loss_and_step(stores: dict, options, batch: int, parts: list[str], seed
         g_d, g_p = convert_depth(grad(disp)), convert_pose(grad(pose), "attention")
         start_d = convert_depth(disp0.state_dict())
         out["step"] = {"release_terms": terms}
-        for label, opt in (("after", after), ("before", before)):
+        # "after, dense ORB conv": the ORB encoder's first convolution computed densely, as the release
+        # does, instead of at the keypoints (orbsfm's, the same sum in another order): round-off apart,
+        # the auto-mask's ties on flat image regions then break the same way on both sides
+        for label, opt in (("after", after), ("after, dense ORB conv", after), ("before", before)):
             from orbsfm.data.snippets import SnippetDataset
 
-            ds = SnippetDataset([stores["00"]["prepared"]], [stores["00"]["bgr" if label == "after" else "rgb"]])
+            ds = SnippetDataset([stores["00"]["prepared"]], [stores["00"]["rgb" if label == "before" else "bgr"]])
             trainer = Trainer(opt, ds, None, work / f"trainer-{label}", device="cpu")
             trainer.depth_net.to(dtype), trainer.pose_net.to(dtype)
+            if "dense" in label:
+                trainer.pose_net.orb_encoder.conv1.max_density = -1.0  # sparse_input then keeps the dense map
             load_release_weights_into(trainer, disp0, pose0, opt.pose_shared_squeeze)
             start_p = dict(trainer.pose_net.state_dict())
             start_p = {k: v.clone() for k, v in start_p.items()}
             trainer.iteration = iteration
-            label_items = batch_and_flips(stores, opt, batch, iteration, "bgr" if label == "after" else "rgb")[0]
+            label_items = batch_and_flips(stores, opt, batch, iteration, "rgb" if label == "before" else "bgr")[0]
             collated = torch.utils.data.default_collate(label_items)
             forward = {}
             with torch.no_grad():  # the step's depths and poses, on copies (train-mode BatchNorm updates its stats)
@@ -395,7 +404,7 @@ def part_loss_and_step(stores: dict, options, batch: int, parts: list[str], seed
             params = {**{"depth." + n: p for n, p in trainer.depth_net.named_parameters()},
                       **{"pose." + n: p for n, p in trainer.pose_net.named_parameters()}}
             worst_param, worst_update, worst_grad = (0.0, ""), (0.0, ""), (0.0, "")
-            grads = []
+            grads, far, elements = [], 0, 0
             for name, p in params.items():
                 net, key = name.split(".", 1)
                 theirs = (theirs_d if net == "depth" else theirs_p)
@@ -411,12 +420,17 @@ def part_loss_and_step(stores: dict, options, batch: int, parts: list[str], seed
                     g_t = g_t - params[name.replace("squeeze.1.", "squeeze.0.")].grad
                 d_grad = rel(p.grad.numpy() if p.grad is not None else 0 * p.detach().numpy(), g_t.numpy())
                 grads.append(d_grad)
+                # elements whose value differs by more than 1 % of one Adam step (lr): a first Adam step is
+                # lr * sign(g), so an element whose gradient is round-off on one side differs by up to 2 lr
+                far += int(((p.detach() - theirs[key_t]).abs() > 0.01 * opt.lr).sum())
+                elements += p.numel()
                 worst_param = max(worst_param, (d_param, name))
                 worst_update = max(worst_update, (d_update, name))
                 worst_grad = max(worst_grad, (d_grad, name))
             out["step"][label] = {"terms": {k: rel(values[k], terms[k]) for k in terms}, "forward": forward,
                                   "worst_parameter": worst_param, "worst_update": worst_update,
                                   "worst_gradient": worst_grad, "median_gradient": float(np.median(grads)),
+                                  "elements_off_by_1pct_of_a_step": far, "elements": elements,
                                   "tensors": len(params)}
             del trainer
     return out
@@ -455,10 +469,12 @@ def release_soa(work: Path, release: Path, deps: Path, ckpt: tuple[Path, Path], 
     np.savetxt(seq / "cam.txt", K)
     out = work / "release_soa" / f"out{select_best}"
     kept = work / "release_soa" / f"kept{select_best}.json"
+    out = out.with_name(out.name + ("" if AUTO_MASK else "-no-auto-mask"))
     argv = ["-p", "1", "-s", "0.1", "-c", "0.5", "--img-height", "256", "--img-width", "832", "--sequence", "06",
             "--pretrained-posenet", str(ckpt[0]), "--pretrained-disp", str(ckpt[1]), "--dataset-dir", f"{data}/",
             "--output-dir", f"{out}/", "--epochs", "2", "--lr", "1e-4", "--sequence-length", "3",
-            "--resnet-layers", "50", "--select-best", str(select_best), "--with-mask", "1", "--with-auto-mask", "1",
+            "--resnet-layers", "50", "--select-best", str(select_best), "--with-mask", "1",
+            "--with-auto-mask", str(AUTO_MASK),
             "--padding-mode", "border"]
     code = RUNNER.format(bench=str(Path(__file__).parent), release=str(release), deps=str(deps), argv=argv,
                          kept=str(kept))
@@ -471,12 +487,13 @@ def release_soa(work: Path, release: Path, deps: Path, ckpt: tuple[Path, Path], 
 def relative_motions(poses34: np.ndarray) -> np.ndarray:
     """(N, 3, 4) chained camera poses -> (N-1, 6): T = inv(G(t+1)) G(t) (the pair's target -> reference
     motion, since G(t+1) = G(t) inv(T)), as translation and rotation vector."""
-    from scipy.spatial.transform import Rotation
+    import cv2
 
     G = np.tile(np.eye(4), (len(poses34), 1, 1))
     G[:, :3] = poses34
     T = np.linalg.inv(G[1:]) @ G[:-1]
-    return np.concatenate([T[:, :3, 3], Rotation.from_matrix(T[:, :3, :3]).as_rotvec()], 1)
+    rotvec = np.stack([cv2.Rodrigues(np.ascontiguousarray(R))[0][:, 0] for R in T[:, :3, :3]])
+    return np.concatenate([T[:, :3, 3], rotvec], 1)
 
 
 def orbsfm_soa(ckpt: Path, stores: dict, options, gray: str, before: bool) -> tuple[np.ndarray, list[int]]:
@@ -493,7 +510,7 @@ def orbsfm_soa(ckpt: Path, stores: dict, options, gray: str, before: bool) -> tu
     if before:  # the two-conv decoder the import used to build, the old densification
         from orbsfm.models.pose import make_posenet
 
-        sd = torch.load(ckpt.parent / "released_pose.pt")
+        sd = torch.load(ckpt.parent.parent / "released_pose.pt")
         pose_net = make_posenet("attention")
         pose_net.load_state_dict(convert_pose(sd, "attention", shared_squeeze=False))
         dense = {"flag_value": 1.0, "rounding": "round", "collisions": "max_response"}
@@ -532,6 +549,8 @@ def part_soa(stores: dict, kitti: dict, work: Path, release: Path, deps: Path, s
         for label, opt, gray, before in (("after", released, "bgr", False), ("before", old, "rgb", True)):
             if not select_best:
                 opt = replace(opt, selective=False)
+            if not AUTO_MASK:
+                opt = replace(opt, loss=replace(opt.loss, auto_mask=False))
             ours, kept_o = orbsfm_soa(ckpt, stores, opt, gray, before)
             m_o = relative_motions(ours)
             pair = [max(rel(m_o[i, :3], m_t[i, :3]), rel(m_o[i, 3:], m_t[i, 3:])) for i in range(len(m_t))]
@@ -552,6 +571,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--auto-mask-off", action="store_true",
+                    help="both sides without the auto-mask, whose exact ties on flat image regions round-off decides")
     ap.add_argument("--dtype", choices=["float32", "float64"], default="float32",
                     help="loss and step in float64 too: round-off apart, what remains is a difference of behaviour")
     args = ap.parse_args()
@@ -563,6 +584,10 @@ def main() -> None:
     work = args.work or Path(tempfile.mkdtemp(prefix="orbsfm-parity-"))
     shim_release(args.release.resolve(), args.deps.resolve())
     kitti, after, before = kitti_options()
+    if args.auto_mask_off:
+        global AUTO_MASK
+        AUTO_MASK = 0
+        after, before = (replace(o, loss=replace(o.loss, auto_mask=False)) for o in (after, before))
     stores = prepare(work, reference, kitti)
     result: dict = {"work": str(work)}
     if "orb" in args.parts:
@@ -570,9 +595,10 @@ def main() -> None:
         print(json.dumps({"orb": result["orb"]}), flush=True)
     if {"loss", "step"} & set(args.parts):
         result.update(part_loss_and_step(stores, (after, before), args.batch, args.parts, args.seed, work, args.dtype))
-        result["dtype"] = args.dtype
+        result["dtype"], result["auto_mask"] = args.dtype, not args.auto_mask_off
         print(json.dumps({k: result.get(k) for k in ("flips", "loss", "step")}), flush=True)
     if "soa" in args.parts:
+        result["auto_mask"] = not args.auto_mask_off
         result["soa"] = part_soa(stores, kitti, work, args.release.resolve(), args.deps.resolve(), args.seed,
                                  args.threads)
         print(json.dumps({"soa": result["soa"]}), flush=True)

@@ -219,13 +219,14 @@ def sample_normalised(img: torch.Tensor, g: torch.Tensor, padding_mode: str = "b
 
 def _reproject(depth: torch.Tensor, pose: torch.Tensor, K: torch.Tensor,
                in_image: str = "tolerant") -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Target pixels -> (grid (B, H, W, 2) normalised as :func:`normalised_grid`, z (B, 1, H, W),
-    valid (B, 1, H, W)) in the reference view.
+    """Target pixels -> (coords (B, H, W, 2), z (B, 1, H, W), valid (B, 1, H, W)) in the reference view.
 
-    ``in_image="tolerant"``: valid = inside the image up to 1e-3 px and z > 1e-3.
+    ``in_image="tolerant"``: coords are pixel coordinates (u, v); valid = inside the
+    image up to 1e-3 px and z > 1e-3.
     ``"strict"``: the released projection, float operation for float operation
     (``K [R | t]`` as one matrix, ``x = 2 (X / Z) / (W - 1) - 1`` with Z clamped at
-    1e-3); valid = inside [-1, 1], no z test; z returned clamped.
+    1e-3); coords are those normalised coordinates; valid = inside [-1, 1], no z
+    test; z returned clamped. :func:`_sample_at` samples either.
     """
     check_shape("depth", depth, "(B, 1, H, W)", 4, {1: 1})
     b, _, h, w = depth.shape
@@ -244,7 +245,16 @@ def _reproject(depth: torch.Tensor, pose: torch.Tensor, K: torch.Tensor,
         return g, z.reshape(b, 1, h, w), (g.abs().amax(-1) <= 1).unsqueeze(1)
     pixel_coords, z = project(points, K, T)
     valid = in_bounds(pixel_coords, h, w) & (z > Z_EPS)
-    return normalised_grid(pixel_coords, h, w, depth.dtype), z, valid
+    return pixel_coords, z, valid
+
+
+def _sample_at(img: torch.Tensor, coords: torch.Tensor, in_image: str, **how) -> torch.Tensor:
+    """:func:`sample` at :func:`_reproject`'s coordinates (pixels, or normalised with ``strict``).
+    Each call normalises pixel coordinates anew, so the gradients of the image and depth samples
+    reach the coordinates apart (their sum keeps the order of additions it has always had)."""
+    if in_image == "strict":
+        return sample_normalised(img, coords, **how)
+    return sample(img, coords, **how)
 
 
 def inverse_warp(
@@ -272,8 +282,8 @@ def inverse_warp(
     b, _, h, w = depth.shape
     check_shape("img", img, f"(B, C, {h}, {w}) with B = {b}", 4, {0: b, 2: h, 3: w})
     _check_padding(padding_mode)
-    g, z, valid = _reproject(depth, pose, K)
-    return sample_normalised(img, g, padding_mode), valid, z
+    pixel_coords, z, valid = _reproject(depth, pose, K)
+    return sample(img, pixel_coords, padding_mode), valid, z
 
 
 def inverse_warp_depth(
@@ -311,6 +321,6 @@ def inverse_warp_depth(
     check_shape("img", img, f"(B, C, {h}, {w}) with B = {b}", 4, {0: b, 2: h, 3: w})
     check_shape("ref_depth", ref_depth, f"(B, 1, {h}, {w}) with B = {b}", 4, {0: b, 1: 1, 2: h, 3: w})
     _check_padding(padding_mode)
-    g, z, valid = _reproject(depth, pose, K, in_image)
+    coords, z, valid = _reproject(depth, pose, K, in_image)
     how = dict(padding_mode=padding_mode, grid=grid, zeros_outside=zeros_outside)
-    return sample_normalised(img, g, **how), valid, z, sample_normalised(ref_depth, g, **how)
+    return _sample_at(img, coords, in_image, **how), valid, z, _sample_at(ref_depth, coords, in_image, **how)

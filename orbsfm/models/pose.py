@@ -64,7 +64,9 @@ class PoseDecoder(nn.Module):
             raise InvalidValueError(f"num_inputs must be >= 1, got {num_inputs}")
         self.num_inputs = num_inputs
         self.in_channels = in_channels
-        self.register_buffer("scale", torch.tensor([scale[0]] * 3 + [scale[1]] * 3), persistent=False)
+        # the factors as Python floats, made a tensor of the output's dtype at each call: a float32
+        # buffer turned float64 would carry float32's 0.01 (2e-8 off) into a double-precision run
+        self.scale = (float(scale[0]),) * 3 + (float(scale[1]),) * 3
         self.shared_squeeze = shared_squeeze
         self.squeeze = nn.ModuleList([nn.Conv2d(in_channels, hidden, kernel_size=1)
                                       for _ in range(1 if shared_squeeze else num_inputs)])
@@ -96,7 +98,7 @@ class PoseDecoder(nn.Module):
         x = self.relu(self.pose0(x))
         x = self.relu(self.pose1(x))
         x = self.pose2(x)
-        return self.scale * x.mean(dim=(2, 3))
+        return x.new_tensor(self.scale) * x.mean(dim=(2, 3))
 
 
 def _check_pair(name: str, x: torch.Tensor, channels: int, what: str) -> None:
