@@ -263,6 +263,7 @@ def release_batch(items, flips):
 
 
 AUTO_MASK = 1  # train.sh's --with-auto-mask; --auto-mask-off sets 0 here and auto_mask false on orbsfm's side
+DOUBLE = False  # --dtype float64: SOA in double on both sides too
 
 
 def release_step(disp, pose, tgt, refs, K, weights, lr, step: bool = True, _look: bool = False):
@@ -354,6 +355,16 @@ def part_loss_and_step(stores: dict, options, batch: int, parts: list[str], seed
                 ours = snippet_loss(imgs, depths, pose_dict, K, weights=(w.photometric, w.smoothness, w.geometry),
                                     **opt.loss.pair_options())
                 out.setdefault("loss", {})[label] = {k: rel(float(ours[k]), terms[k]) for k in terms}
+            # the floor: the release's own loss when its depths move by about one unit in the last place
+            from loss_functions import compute_photo_and_geometry_loss
+            g = torch.Generator().manual_seed(5)
+            ulp = torch.finfo(dtype).eps
+            nudge = lambda d: d * (1 + ulp * torch.randn(d.shape, generator=g, dtype=d.dtype))
+            t3, r3 = tgt[:, :3], [r[:, :3] for r in refs]
+            l1, l3 = compute_photo_and_geometry_loss(t3, r3, K, [nudge(td[0])], [[nudge(rd[0][0])], [nudge(rd[1][0])]],
+                                                     poses, poses_inv, 1, 1, 1, AUTO_MASK, "border")
+            out["loss"]["release_itself_depth_x_(1+ulp*randn)"] = {"photometric": rel(float(l1), terms["photometric"]),
+                                                             "geometry": rel(float(l3), terms["geometry"])}
         out["loss"]["release_terms"] = terms
         del disp, pose, td, rd, poses, poses_inv, depths
 
@@ -450,6 +461,15 @@ def train(*a, weights_disp_best=None, weights_pose_best=None, **k):
     kept.append(int(out[3] is not weights_pose_best))  # a new best state: the updated pass was kept
     return out
 t.train = train
+if {double!r}:  # float64: its networks, frames and intrinsics made double, nothing else changed
+    import torch
+    _load, _init, _loss = t.load_tensor_image, t.init_models, t.compute_photo_and_geometry_loss
+    t.load_tensor_image = lambda f, a: _load(f, a).double()
+    def init_models(args, device):
+        p, d, wp, wd = _init(args, device)
+        return p.double(), d.double(), wp, wd
+    t.init_models = init_models
+    t.compute_photo_and_geometry_loss = lambda tgt, refs, K, *a: _loss(tgt, refs, K.double(), *a)
 sys.argv = ['test_vo_online.py'] + {argv!r}
 t.main()
 json.dump(kept, open({kept!r}, 'w'))
@@ -469,7 +489,7 @@ def release_soa(work: Path, release: Path, deps: Path, ckpt: tuple[Path, Path], 
     np.savetxt(seq / "cam.txt", K)
     out = work / "release_soa" / f"out{select_best}"
     kept = work / "release_soa" / f"kept{select_best}.json"
-    out = out.with_name(out.name + ("" if AUTO_MASK else "-no-auto-mask"))
+    out = out.with_name(out.name + ("" if AUTO_MASK else "-no-auto-mask") + ("-float64" if DOUBLE else ""))
     argv = ["-p", "1", "-s", "0.1", "-c", "0.5", "--img-height", "256", "--img-width", "832", "--sequence", "06",
             "--pretrained-posenet", str(ckpt[0]), "--pretrained-disp", str(ckpt[1]), "--dataset-dir", f"{data}/",
             "--output-dir", f"{out}/", "--epochs", "2", "--lr", "1e-4", "--sequence-length", "3",
@@ -477,7 +497,7 @@ def release_soa(work: Path, release: Path, deps: Path, ckpt: tuple[Path, Path], 
             "--with-auto-mask", str(AUTO_MASK),
             "--padding-mode", "border"]
     code = RUNNER.format(bench=str(Path(__file__).parent), release=str(release), deps=str(deps), argv=argv,
-                         kept=str(kept))
+                         kept=str(kept), double=DOUBLE)
     env = {**os.environ, "OMP_NUM_THREADS": str(threads), "CUDA_VISIBLE_DEVICES": ""}
     subprocess.run([sys.executable, "-c", code], check=True, cwd=release, env=env, stdout=subprocess.DEVNULL)
     poses = np.loadtxt(f"{out}/06.txt").reshape(-1, 3, 4)
@@ -506,24 +526,38 @@ def orbsfm_soa(ckpt: Path, stores: dict, options, gray: str, before: bool) -> tu
     from orbsfm.models.geometry import pose_vec2mat, to_homogeneous
     from orbsfm.models.released import convert_pose
 
+    import orbsfm.infer.trajectory as trajectory
+
     depth_net, pose_net, train_opt = load_networks(ckpt, "cpu")
+    batch_inputs = trajectory.batch_inputs
+    if DOUBLE:  # the Snippet data path is float32: its outputs made double, as the release's runner does
+        depth_net.double()
+        trajectory.batch_inputs = lambda *a, **k: tuple(x.double() if isinstance(x, torch.Tensor) and
+                                                        x.is_floating_point() else x for x in batch_inputs(*a, **k))
     if before:  # the two-conv decoder the import used to build, the old densification
         from orbsfm.models.pose import make_posenet
 
         sd = torch.load(ckpt.parent.parent / "released_pose.pt")
         pose_net = make_posenet("attention")
         pose_net.load_state_dict(convert_pose(sd, "attention", shared_squeeze=False))
+        pose_net.to(torch.float64 if DOUBLE else torch.float32)
         dense = {"flag_value": 1.0, "rounding": "round", "collisions": "max_response"}
     else:
         from dataclasses import asdict
         dense = asdict(train_opt.densify)
+    if DOUBLE:
+        pose_net.double()
     ds = SnippetDataset([stores["06"]["prepared"]], [stores["06"][gray]], length=options.snippet_length)
-    vec, rec = adapt_sequence(depth_net, pose_net, ds, options, device="cpu", densify_options=dense)
+    try:
+        vec, rec = adapt_sequence(depth_net, pose_net, ds, options, device="cpu", densify_options=dense)
+    finally:
+        trajectory.batch_inputs = batch_inputs
     poses = chain(to_homogeneous(pose_vec2mat(torch.from_numpy(vec))).numpy())
     return poses[:, :3], rec.selected[rec.adapted].tolist()
 
 
-def part_soa(stores: dict, kitti: dict, work: Path, release: Path, deps: Path, seed: int, threads: int) -> dict:
+def part_soa(stores: dict, kitti: dict, work: Path, release: Path, deps: Path, seed: int, threads: int,
+             select=(1, 0), before_too: bool = True) -> dict:
     import torch
 
     from orbsfm.adapt.options import SoaOptions
@@ -543,10 +577,11 @@ def part_soa(stores: dict, kitti: dict, work: Path, release: Path, deps: Path, s
     released = SoaOptions.from_mapping(kitti["adaptation"]["released"])
     old = SoaOptions(iterations=1, selection_loss="photometric")  # kitti.yaml's `released` before issue 20
     out = {}
-    for select_best in (1, 0):
+    for select_best in select:
         theirs, kept_t = release_soa(work, release, deps, (pose_path, disp_path), frames, K, select_best, threads)
         m_t = relative_motions(theirs)
-        for label, opt, gray, before in (("after", released, "bgr", False), ("before", old, "rgb", True)):
+        for label, opt, gray, before in (("after", released, "bgr", False), ("before", old, "rgb", True))[
+                :2 if before_too else 1]:
             if not select_best:
                 opt = replace(opt, selective=False)
             if not AUTO_MASK:
@@ -571,6 +606,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--soa-select", nargs="+", type=int, default=[1, 0], help="--select-best values to compare")
+    ap.add_argument("--skip-before", action="store_true", help="only kitti.yaml as it is now")
     ap.add_argument("--auto-mask-off", action="store_true",
                     help="both sides without the auto-mask, whose exact ties on flat image regions round-off decides")
     ap.add_argument("--dtype", choices=["float32", "float64"], default="float32",
@@ -584,8 +621,9 @@ def main() -> None:
     work = args.work or Path(tempfile.mkdtemp(prefix="orbsfm-parity-"))
     shim_release(args.release.resolve(), args.deps.resolve())
     kitti, after, before = kitti_options()
+    global AUTO_MASK, DOUBLE
+    DOUBLE = args.dtype == "float64"
     if args.auto_mask_off:
-        global AUTO_MASK
         AUTO_MASK = 0
         after, before = (replace(o, loss=replace(o.loss, auto_mask=False)) for o in (after, before))
     stores = prepare(work, reference, kitti)
@@ -598,9 +636,9 @@ def main() -> None:
         result["dtype"], result["auto_mask"] = args.dtype, not args.auto_mask_off
         print(json.dumps({k: result.get(k) for k in ("flips", "loss", "step")}), flush=True)
     if "soa" in args.parts:
-        result["auto_mask"] = not args.auto_mask_off
+        result["auto_mask"], result["dtype"] = not args.auto_mask_off, args.dtype
         result["soa"] = part_soa(stores, kitti, work, args.release.resolve(), args.deps.resolve(), args.seed,
-                                 args.threads)
+                                 args.threads, args.soa_select, not args.skip_before)
         print(json.dumps({"soa": result["soa"]}), flush=True)
     if args.json:
         args.json.write_text(json.dumps(result, indent=1))
