@@ -325,7 +325,6 @@ def part_loss_and_step(stores: dict, options, batch: int, parts: list[str], seed
                        dtype_name: str = "float32") -> dict:
     import torch
 
-    from orbsfm.data.snippets import normalize_rgb
     from orbsfm.models.losses import snippet_loss
     from orbsfm.models.released import convert_depth, convert_pose
     from orbsfm.train.trainer import Trainer
@@ -392,8 +391,7 @@ def part_loss_and_step(stores: dict, options, batch: int, parts: list[str], seed
             if "dense" in label:
                 trainer.pose_net.orb_encoder.conv1.max_density = -1.0  # sparse_input then keeps the dense map
             load_release_weights_into(trainer, disp0, pose0, opt.pose_shared_squeeze)
-            start_p = dict(trainer.pose_net.state_dict())
-            start_p = {k: v.clone() for k, v in start_p.items()}
+            start_p = {k: v.clone() for k, v in trainer.pose_net.state_dict().items()}
             trainer.iteration = iteration
             label_items = batch_and_flips(stores, opt, batch, iteration, "rgb" if label == "before" else "bgr")[0]
             collated = torch.utils.data.default_collate(label_items)

@@ -70,7 +70,7 @@ def test_at_64x64_the_geometry_mask_is_too_small_and_the_photometric_one_is_not(
     K = torch.tensor([[[50.0, 0, 31.5], [0, 50.0, 31.5], [0, 0, 1]]])
     pose = torch.tensor([[0.0, 0, 0.01, 0, 0, 0]])
     photo, geo = L.pair_loss(tgt, ref, depth, depth, pose, K, auto_mask=False, min_mask_entries=10_000)
-    assert float(photo) > 0 and photo.requires_grad
+    assert float(photo.detach()) > 0 and photo.requires_grad
     assert float(geo) == 0.0 and not geo.requires_grad
 
 
