@@ -291,17 +291,18 @@ def test_audit_passes_on_the_build_and_names_a_tampered_artifact(workdir):
     assert prov["code"]["orbsfm"] == orbsfm.__version__ and isinstance(prov["code"]["dirty"], bool)
     assert re.fullmatch(r"[0-9a-f]{40}", prov["code"]["git_commit"]), prov["code"]
     assert prov["libraries"]["torch"] == "2.14.1" and len(prov["rows"]) == 5
-    # every digest came from a sidecar its producer wrote (raw inputs: from the prepare sidecars'
-    # input records): the table build read no artifact's bytes
     # every digest came from the sidecar its producer wrote, or from the producers' input records
-    # (raw frames); Snakemake touches each output after its job, so what no job read since (the
-    # metric files, the HDF5 records, the adapted weights) was hashed once, by this build, and matched
-    # its sidecar
+    # (raw frames); Snakemake touches each output after its job, so what no job has read since was
+    # hashed once, by this build or a sibling table job, and matched its sidecar
     read_here = {k: a for k, a in prov["artifacts"].items() if a["digest_from"] not in ("sidecar", "input entry")}
-    assert {a["digest_from"] for a in read_here.values()} == {"confirmed"}
-    assert {a["kind"] for a in read_here.values()} == {"metrics", "record", "adapted_checkpoint"}, sorted(read_here)
+    assert {a["digest_from"] for a in read_here.values()} <= {"confirmed"}
+    # only outputs that no job reads (metrics, records, adapted weights, training configs) can be stale
+    # here; which of them a sibling table job confirmed first depends on the job order, so the set of
+    # kinds is bounded, not fixed; what every job reads (checkpoints, stores, caches) never is
+    kinds_here = {a["kind"] for a in read_here.values()}
+    assert kinds_here <= {"metrics", "record", "adapted_checkpoint", "training_config"}, sorted(read_here)
     assert {a["kind"] for a in prov["artifacts"].values() if a["digest_from"] == "sidecar"} >= {
-        "prepared_store", "orb_cache", "checkpoint", "training_config", "prediction", "record", "manifest"}
+        "prepared_store", "orb_cache", "checkpoint", "prediction", "manifest"}
     assert all(a["made_from"] for a in prov["artifacts"].values() if a["kind"] in ("metrics", "prediction", "checkpoint"))
     soa = SoaOptions(iterations=1).adapt_id
     for rel in (f"predictions/attention/{soa}/kitti_odometry/00.txt", "models/baseline/checkpoint_best.pt"):
