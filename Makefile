@@ -35,8 +35,11 @@ $(STAMP): pyproject.toml requirements.lock
 # With other runs in the config, name theirs, or none: make demo DEMO_FIRST=
 DEMO_FIRST ?= models/attention/checkpoint_best.pt models/concat/checkpoint_best.pt
 
+# One training seed (config/demo.yaml); `snakemake results/table1.csv` trains the default's three.
+DEMO_CONFIG ?= config/demo.yaml
+
 demo: $(STAMP)
-	$(BIN)/snakemake --cores $(CORES) demo $(if $(DEMO_FIRST),--prioritize $(DEMO_FIRST))
+	$(BIN)/snakemake --cores $(CORES) demo $(if $(DEMO_FIRST),--prioritize $(DEMO_FIRST)) --configfile $(DEMO_CONFIG)
 	@cat results/table1.md
 	@echo; echo "Trajectory figures (top view, every method beside the truth):"
 	@ls results/figures/trajectories/*/*.png | sed 's/^/  /'

@@ -111,6 +111,10 @@ training:
     num_workers: 0                # a worker process costs more than it saves at 128x64
     amp: false
     pretrained: null
+  # Every run once per seed, from the same stores and ORB cache (models/{run}/ for the run's own
+  # seed, models/{run}-seed{n}/ for the others); each table cell is then mean ± std over them.
+  # `make demo` trains seed 0 only (DEMO_CONFIG in the Makefile).
+  seeds: [0, 1, 2]
   runs:
     baseline: {posenet: baseline}
     concat: {posenet: concat}
@@ -125,6 +129,9 @@ adaptation:
   # the released code's SOA (look, one Adam step, look again: k = 2 passes) rather than the
   # paper's text (2 steps, config/kitti.yaml): half the demo's adaptation time
   soa: {iterations: 1}
+  # the control: train-mode BatchNorm statistics of each snippet, one look, no gradient step;
+  # SOA's gain splits into what the statistics give and what the steps add
+  bn_only: {iterations: 0}
 
 evaluation:
   align: 7dof                     # the paper's protocol (kitti-odom-eval --align 7dof)
@@ -139,7 +146,8 @@ evaluation:
 tables:
   paper: config/paper_tables.yaml
   table1:                         # KITTI odometry sequences (here: the synthetic ones)
-    methods: [baseline/none, baseline/soa, concat/none, concat/soa, attention/none, attention/soa]
+    methods: [baseline/none, baseline/bn_only, baseline/soa, concat/none, concat/bn_only, concat/soa,
+              attention/none, attention/bn_only, attention/soa]
     constant_velocity: true       # the straight-line guess every method must beat
     external: {}                  # label: folder of NN.txt pose files (another method's results)
   table2:                         # SOA ablation of one run (paper: attention on 07 and 09)
@@ -151,8 +159,9 @@ tables:
       - {iterations: 2, selective: false, snippet_length: 3}
       - {iterations: 2, selective: true, snippet_length: 5}
       - {iterations: 3, selective: true, snippet_length: 3}
+      - {iterations: 0, selective: true, snippet_length: 3}   # the BatchNorm-only control
   table3:                         # vKITTI2 scenes x conditions
-    methods: [baseline/none, attention/none, attention/soa]
+    methods: [baseline/none, attention/none, attention/bn_only, attention/soa]
     constant_velocity: true
     kitti: {}                     # scene: dataset/sequence of the KITTI footage it clones (K column); none synthetic
 

@@ -109,6 +109,7 @@ training:
     num_workers: 4
     amp: false
     pretrained: null
+  seeds: [0]                      # one training a run, as the paper (config.yaml trains 3 seeds of each)
   runs:
     baseline: {posenet: baseline}
     concat: {posenet: concat}
@@ -131,6 +132,14 @@ adaptation:
   released:
     iterations: 1
     selection_loss: photometric
+    loss: *released_loss
+    depth_batches: frame
+    reset_optimizer: when_selective
+    unselected_update: every_pass
+  # the BatchNorm-only control (train-mode statistics, one look, no step); in no paper table:
+  # add `attention/bn_only` to a table's methods to split SOA's gain
+  bn_only:
+    iterations: 0
     loss: *released_loss
     depth_batches: frame
     reset_optimizer: when_selective

@@ -20,6 +20,41 @@ def imported_networks(entry: Mapping[str, Any]) -> dict[str, Any]:
     """PoseNet and DepthNet encoder of an ``imported:`` entry, the released ones by default."""
     return {k: entry.get(k, v) for k, v in RELEASED_NETWORKS.items()}
 
+
+SEED_SUFFIX = "-seed"  # models/attention-seed1/: run attention trained with seed 1
+
+
+def seed_run_name(run: str, seed: int, own_seed: int) -> str:
+    """The model folder of ``run`` trained with ``seed``: the run's own name for its own seed
+    (``training.defaults.seed`` or its entry's), ``{run}-seed{n}`` for the others."""
+    return run if seed == own_seed else f"{run}{SEED_SUFFIX}{seed}"
+
+
+def training_runs(training: Mapping[str, Any] | None) -> dict[str, dict[str, Any]]:
+    """{model folder: options mapping} of every training: each of ``training.runs`` (``defaults``
+    updated by its entry) once per seed of ``training.seeds``, or once with its own seed."""
+    if not training:
+        return {}
+    defaults = training.get("defaults", {})
+    out: dict[str, dict[str, Any]] = {}
+    for run, entry in training.get("runs", {}).items():
+        opts = {**defaults, **entry}
+        own = opts.get("seed", 0)
+        for seed in training.get("seeds") or [own]:
+            out[seed_run_name(run, seed, own)] = {**opts, "seed": seed}
+    return out
+
+
+def seed_runs(training: Mapping[str, Any] | None, run: str) -> list[tuple[str, int]]:
+    """[(model folder, seed)] of one configured run, in ``training.seeds`` order; an ``imported:``
+    run (not under ``training.runs``) is its own single folder, seed None."""
+    runs = (training or {}).get("runs", {})
+    if run not in runs:
+        return [(run, None)]  # type: ignore[list-item]
+    own = {**training.get("defaults", {}), **runs[run]}.get("seed", 0)  # type: ignore[union-attr]
+    return [(seed_run_name(run, s, own), s) for s in (training.get("seeds") or [own])]  # type: ignore[union-attr]
+
+
 SCHEMA_PATH = Path(__file__).resolve().parent.parent / "workflow" / "schemas" / "config.schema.yaml"
 
 # Keys whose value names a folder or file that must exist before the run.
@@ -141,6 +176,13 @@ def _cross_references(config: Mapping[str, Any]) -> list[str]:
         for s in t2["sequences"]:
             if s not in odo:
                 problems.append(f"tables.table2.sequences: {s!r} is not one of datasets.kitti_odometry.sequences {odo}")
+    seeds = _get(config, ("training", "seeds")) or []
+    if len(set(seeds)) != len(seeds):
+        problems.append(f"training.seeds: {seeds} names a seed twice")
+    for run in _get(config, ("training", "runs")) or {}:
+        if seeds and SEED_SUFFIX in run:
+            problems.append(f"training.runs.{run}: with training.seeds, {SEED_SUFFIX!r} in a run name is kept for "
+                            "the seeds' model folders; rename the run")
     for run in set(imported) & set(_get(config, ("training", "runs")) or {}):
         problems.append(f"imported.{run}: also a training run (training.runs.{run}); one name, one source of weights")
     att = _get(config, ("figures", "attention"))

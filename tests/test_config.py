@@ -119,6 +119,9 @@ def test_the_paper_config_sets_back_every_training_option_the_synthetic_default_
     default = yaml.safe_load((REPO / "config" / "config.yaml").read_text())["training"]["defaults"]
     paper = yaml.safe_load((REPO / "config" / "kitti.yaml").read_text())["training"]["defaults"]
     assert sorted(set(default) - set(paper)) == []
+    # the seeds too: the paper trains each run once, the synthetic default three times
+    seeds = [yaml.safe_load((REPO / "config" / f).read_text())["training"]["seeds"] for f in ("config.yaml", "kitti.yaml")]
+    assert seeds == [[0, 1, 2], [0]]
     opt = RunOptions.from_mapping(paper)
     assert (opt.depth_width, opt.pose_width, opt.pose_scale, opt.loss_scales) == (1.0, 1.0, (0.01, 0.01), 1)
     assert not opt.pose_mirror and not opt.pose_antisymmetric and opt.lr_at(0) == 1e-4

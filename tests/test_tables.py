@@ -219,3 +219,122 @@ def test_attention_map_puts_the_weight_where_the_key_is():
     assert m[0, 48:, 96:].mean() > 0.6 and m[0, :16, :32].mean() < 0.01
     with pytest.raises(ValueError, match="do not make a 3x3 grid"):
         attention_map(w, (3, 3), (64, 128))
+
+
+# ---- seeds: tables over several trainings, the claims
+def _seeded_spec(tmp_path: Path) -> dict:
+    """Two runs x 2 seeds x 2 routes, SOA (steps 1) and the BatchNorm-only control (steps 0) of the
+    attention run, and the guess; every ATE chosen so that the spreads are exact."""
+    guess = {"00": 2.0, "01": 4.0}
+    none = {("baseline", 0, "00"): 1.0, ("baseline", 1, "00"): 1.2, ("baseline", 0, "01"): 2.0,
+            ("baseline", 1, "01"): 2.8, ("attention", 0, "00"): 0.4, ("attention", 1, "00"): 0.6,
+            ("attention", 0, "01"): 0.8, ("attention", 1, "01"): 1.2}
+    cells = []
+
+    def cell(method, run, seed, seq, ate, **keys):
+        folder = run if seed == 0 else f"{run}-seed{seed}"
+        cells.append({"kind": "model", "method": method, "sequence": seq, "dataset": "kitti_odometry", "run": folder,
+                      "adapt_id": keys.get("adaptation", "none"), "base_run": run, "seed": seed,
+                      "posenet": run, "metrics": _metrics(tmp_path / method / f"{seed}_{seq}.json", ate, 1.0, 1.0),
+                      **keys})
+
+    for (run, seed, seq), ate in none.items():
+        cell(run, run, seed, seq, ate, adaptation="none", soa_steps=None)
+    for (run, seed, seq), ate in none.items():
+        if run == "attention":
+            cell("attention+soa", run, seed, seq, ate * 0.5, adaptation="soa", soa_steps=1)
+            cell("attention+bn", run, seed, seq, ate * 0.8, adaptation="bn", soa_steps=0)
+    for seq, ate in guess.items():
+        cells.append({"kind": "constant_velocity", "method": "constant velocity", "sequence": seq,
+                      "dataset": "kitti_odometry", "run": None, "adapt_id": None,
+                      "metrics": _metrics(tmp_path / "cv" / f"{seq}.json", ate, 1.0, 1.0)})
+    return {"table": "table1", "cells": cells}
+
+
+def test_a_cell_over_seeds_is_mean_and_standard_deviation_with_n(tmp_path):
+    t = build_table(_seeded_spec(tmp_path))
+    rows = list(csv.DictReader(t.to_csv().splitlines()))
+    assert len(rows) == 4 * 4 + 2  # tidy: one CSV row per seed and route
+    assert [r["seed"] for r in rows[:4]] == ["0", "1", "0", "1"]
+    s = t.stat(("baseline",), ("00",), "ate_m")
+    assert (s.mean, round(s.std, 12), s.n) == (1.1, round(0.2 / 2 ** 0.5, 12), 2)
+    assert t.cell(("attention",), ("01",), "ate_m") == 1.0
+    md = to_markdown(t, None, synthetic=True)
+    assert "| baseline (2 seeds) | ATE (m) | 1.100 ± 0.141 | 2.400 ± 0.566 |" in md
+    assert "| constant velocity | ATE (m) | 2.000 | 4.000 |" in md  # one value: no spread, no seed count
+    # 00: attention+soa 0.25 ± 0.071 beats the control 0.40 ± 0.113 by 0.15 > 0.113: bold
+    assert "| attention+soa (2 seeds) | ATE (m) | **0.250 ± 0.071** | **0.500 ± 0.141** |" in md
+    assert "mean ± standard deviation over the row's training seeds" in md
+
+
+def test_a_best_within_the_spread_is_not_bold():
+    from orbsfm.tables.build import Spread, best_beyond_spread
+
+    assert best_beyond_spread({"a": Spread(1.0, 0.3, 3), "b": Spread(1.2, 0.1, 3)}) is None  # 0.2 < 0.3
+    assert best_beyond_spread({"a": Spread(1.0, 0.1, 3), "b": Spread(1.2, 0.1, 3)}) == "a"
+    assert best_beyond_spread({"a": Spread(1.0, 0.0, 1), "b": Spread(1.0, 0.0, 1)}) is None  # a tie
+    assert best_beyond_spread({"b": Spread(5.0, 9.0, 3)}) == "b" and best_beyond_spread({}) is None
+    assert Spread.of([1.0, 2.0, 3.0]) == Spread(2.0, 1.0, 3) and Spread.of([]) is None
+
+
+def test_the_claims_state_each_comparison_with_its_spread_in_plain_words(tmp_path):
+    md = to_markdown(build_table(_seeded_spec(tmp_path)), None, synthetic=True)
+    claims = md.split("## The paper's claims, as this table measures them")[1]
+    # ATE / guess: attention 0.2, 0.3, 0.2, 0.3 (0.25 ± 0.058), baseline 0.5, 0.6, 0.5, 0.7 (0.575 ± 0.096)
+    assert ("**ORB guidance, attention (attention) against baseline**, without adaptation: ATE / the guess's ATE "
+            "0.250 ± 0.058 against 0.575 ± 0.096 (n = 4: 2 seeds x 2 routes); attention is lower by more than "
+            "the spread (-0.325, spread 0.096).") in claims
+    # paired ratios: SOA 0.5 everywhere, the control 0.8: log 0.8 / log 0.5 = 32 % of the gain
+    assert ("**SOA, attention+soa against attention** (paired by seed and route): ATE ratio 0.500 ± 0.000 "
+            "(n = 4: 2 seeds x 2 routes): lowers the ATE by more than the spread. The BatchNorm statistics "
+            "alone (bn) give 32% of this gain in log ATE") in claims
+    assert "**the BatchNorm-only control, attention+bn against attention**" in claims
+    assert "ratio 0.800 ± 0.000" in claims
+
+
+def test_the_claims_say_within_the_spread_when_it_is(tmp_path):
+    spec = _seeded_spec(tmp_path)
+    for c in spec["cells"]:  # baseline 0.5, 0.2 of the guess on both routes (0.35 ± 0.17): attention's 0.25 within
+        if c.get("base_run") == "baseline" and c.get("adaptation") == "none":
+            _metrics(Path(c["metrics"]), {0: 0.5, 1: 0.2}[c["seed"]] * (2.0 if c["sequence"] == "00" else 4.0),
+                     1.0, 1.0)
+    claims = to_markdown(build_table(spec), None, synthetic=True).split("## The paper's claims")[1]
+    assert "attention is lower, within the spread: not separated (-0.100, spread 0.173)" in claims
+
+
+def test_seeds_train_every_run_once_per_seed_and_the_tables_read_them_all(default_config=None):
+    from orbsfm.config import seed_runs, training_runs
+    from orbsfm.tables.spec import table_config, table_specs
+
+    cfg = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    cfg["training"]["seeds"] = [0, 4, 7]
+    runs = training_runs(cfg["training"])
+    assert list(runs)[:3] == ["baseline", "baseline-seed4", "baseline-seed7"] and len(runs) == 9
+    assert [runs[f"attention{s}"]["seed"] for s in ("", "-seed4", "-seed7")] == [0, 4, 7]
+    assert runs["attention-seed4"]["posenet"] == "attention" and runs["attention-seed4"]["iterations"] == 400
+    assert seed_runs(cfg["training"], "imported_run") == [("imported_run", None)]
+    cfg["training"]["seeds"] = [3]  # the run's own seed (0) not among them: every folder named by its seed
+    assert list(training_runs(cfg["training"]))[0] == "baseline-seed3"
+    cfg["training"]["seeds"] = [0, 4, 7]
+    specs = table_specs(table_config(cfg))
+    t1 = [c for c in specs["table1"].cells if c["method"] == "attention" and c["sequence"] == "00"]
+    assert [(c["run"], c["seed"], c["seed_index"]) for c in t1] == [("attention", 0, 0), ("attention-seed4", 4, 1),
+                                                                     ("attention-seed7", 7, 2)]
+    assert "models/attention-seed7/checkpoint_best.pt" in specs["table1"].inputs()
+    assert {c["run"] for c in specs["table2"].cells} == {"attention", "attention-seed4", "attention-seed7"}
+    del cfg["training"]["seeds"]
+    assert [c["run"] for c in table_specs(table_config(cfg))["table1"].cells if c["method"] == "attention"] == [
+        "attention", "attention"]  # no seeds: one training a run, as before
+
+
+def test_seed_names_and_repeats_are_refused():
+    from orbsfm.config import validate_config
+    from orbsfm.errors import ConfigError
+
+    cfg = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    cfg["training"]["seeds"] = [0, 1, 1]
+    cfg["training"]["runs"]["x-seed2"] = {"posenet": "baseline"}
+    with pytest.raises(ConfigError) as e:
+        validate_config(cfg, base_dir=REPO)
+    assert "training.seeds: [0, 1, 1] names a seed twice" in str(e.value)
+    assert "training.runs.x-seed2: with training.seeds, '-seed' in a run name is kept" in str(e.value)

@@ -329,6 +329,14 @@ def test_a_training_knob_of_one_run_reruns_that_run_and_what_follows(workdir):
     assert jobs == {"train": 1, "infer": 3, "adapt": 1, "evaluate": 4, "table": 2, "plot_trajectories": 3}
 
 
+def test_a_second_seed_trains_each_run_again_from_the_same_orb_cache_and_nothing_else(workdir):
+    jobs = planned(workdir, {("training", "seeds"): [0, 1]})
+    # baseline-seed1 and attention-seed1: no store, no ORB cache and no figure again (the figures draw
+    # each method's first seed); their predictions (3 each), SOA (baseline 1, attention 4), metrics
+    # and the three tables, whose cells now hold two seeds
+    assert jobs == {"train": 2, "infer": 6, "adapt": 5, "evaluate": 11, "table": 3}
+
+
 def test_report_holds_the_tables_and_figures_with_their_captions(workdir):
     res = snakemake(workdir, "--report", "results/report.html")
     assert res.returncode == 0, res.stderr[-2000:]

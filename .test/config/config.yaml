@@ -46,6 +46,7 @@ orb: {nfeatures: 1000, scale_factor: 2.0, nlevels: 3, edge_threshold: 8, first_l
   patch_size: 15, fast_threshold: 20, gray: rgb}
 training:
   defaults: {depth_encoder: 18, iterations: 2, batch_size: 2, num_workers: 0, val_every: 2, val_snippets: 2, checkpoint_every: 1}
+  seeds: [0]                    # one training a run (tests/test_workflow.py plans two seeds in a dry run)
   runs:
     baseline: {posenet: baseline}
     attention: {posenet: attention}

@@ -51,6 +51,8 @@ def _synth(sub: argparse._SubParsersAction) -> None:
         q.add_argument("--seed", type=int, required=True, help="world and route seed")
         q.add_argument("--frames", type=int, required=True)
         q.add_argument("--size", type=size_arg, default=(1242, 375))
+        q.add_argument("--effects", default="{}",
+                       help="JSON of synthetic.effects: exposure, noise, suspension, heave, bump_every_m (all 0: off)")
     p.set_defaults(module="orbsfm.cli.synth")
 
 

@@ -6,16 +6,19 @@ import argparse
 import importlib
 from pathlib import Path
 
-from orbsfm.cli.arguments import positive
+from orbsfm.cli.arguments import options_from, positive
 from orbsfm.errors import InvalidValueError
 from orbsfm.synth import layouts
+from orbsfm.synth.effects import Effects
 from orbsfm.synth.render import CONDITIONS
 from orbsfm.tools.progress import progress_bar
 
 
 def run(args: argparse.Namespace) -> int:
+    effects = None
     if args.layout in ("kitti-raw-drive", "kitti-odometry", "vkitti2"):
         positive(args.frames, "--frames")
+        effects = options_from(args.effects, "--effects", Effects.from_mapping)
     if args.layout == "vkitti2":
         unknown = sorted(set(args.conditions) - set(CONDITIONS))
         if unknown:
@@ -23,15 +26,15 @@ def run(args: argparse.Namespace) -> int:
     if args.layout == "kitti-raw-calib":
         layouts.write_kitti_raw_calib(Path(args.out), args.size)
     elif args.layout == "kitti-raw-drive":
-        drive = layouts.make_drive(args.seed, args.frames)
+        drive = layouts.make_drive(args.seed, args.frames, effects=effects)
         with progress_bar(args.frames * len(args.cameras), f"synth {Path(args.out).name}", args.quiet) as bar:
             layouts.write_kitti_raw_drive(Path(args.out), drive, args.size, args.cameras, bar.update)
     elif args.layout == "kitti-odometry":
-        drive = layouts.make_drive(args.seed, args.frames)
+        drive = layouts.make_drive(args.seed, args.frames, effects=effects)
         with progress_bar(args.frames, f"synth odometry {args.sequence}", args.quiet) as bar:
             layouts.write_kitti_odometry(Path(args.root), args.sequence, drive, args.size, args.camera, bar.update)
     elif args.layout == "vkitti2":
-        drive = layouts.make_drive(args.seed, args.frames, stops=False)
+        drive = layouts.make_drive(args.seed, args.frames, stops=False, effects=effects)
         with progress_bar(args.frames, f"synth {Path(args.out).name}", args.quiet) as bar:
             layouts.write_vkitti2_scene(Path(args.out), drive, args.conditions, args.size, bar.update)
     elif args.layout == "all":

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from orbsfm.synth import layouts, rig
+from orbsfm.synth.effects import Effects
 from orbsfm.tools.progress import progress_bar
 
 
@@ -19,21 +20,22 @@ def render_config(config_path: str, quiet: bool = False) -> None:
     if not syn:
         raise ConfigError(f"{config_path}: has no `synthetic` section")
     root, seed, size = Path(syn["root"]), syn["seed"], tuple(syn["native_size"])
+    effects = Effects.from_mapping(syn.get("effects"))
     raw = syn["kitti_raw"]
     layouts.write_kitti_raw_calib(root / "kitti_raw" / raw["date"], size)
     for d in raw["drives"]:
         name = f"{raw['date']}_drive_{d}"
-        drive = layouts.make_drive(rig.derived_seed(seed, "kitti_raw", name), raw["frames"])
+        drive = layouts.make_drive(rig.derived_seed(seed, "kitti_raw", name), raw["frames"], effects=effects)
         with progress_bar(raw["frames"] * 2, f"synth {name}", quiet) as bar:
             layouts.write_kitti_raw_drive(root / "kitti_raw" / raw["date"] / f"{name}_sync", drive, size,
                                           progress=bar.update)
     odo = syn["kitti_odometry"]
     for s in odo["sequences"]:
-        drive = layouts.make_drive(rig.derived_seed(seed, "kitti_odometry", s), odo["frames"])
+        drive = layouts.make_drive(rig.derived_seed(seed, "kitti_odometry", s), odo["frames"], effects=effects)
         with progress_bar(odo["frames"], f"synth odometry {s}", quiet) as bar:
             layouts.write_kitti_odometry(root / "kitti_odometry", s, drive, size, progress=bar.update)
     vk = syn["vkitti2"]
     for s in vk["scenes"]:
-        drive = layouts.make_drive(rig.derived_seed(seed, "vkitti2", s), vk["frames"], stops=False)
+        drive = layouts.make_drive(rig.derived_seed(seed, "vkitti2", s), vk["frames"], stops=False, effects=effects)
         with progress_bar(vk["frames"], f"synth Scene{s}", quiet) as bar:
             layouts.write_vkitti2_scene(root / "vkitti2" / f"Scene{s}", drive, vk["conditions"], size, bar.update)

@@ -10,13 +10,18 @@
 - Virtual KITTI 2: ``SceneNN/{condition}/frames/{rgb,depth}/Camera_0``,
   ``intrinsic.txt``, ``extrinsic.txt``.
 
+With traffic (``synthetic.effects.traffic``) each layout also holds a per-frame
+dynamic mask, uint8 PNG, 255 where a moving vehicle is the nearest surface
+(synthetic only, beside the depth: ``{drive}/dynamic/image_0X/``,
+``sequences/NN/dynamic_2/``, ``{condition}/frames/dynamic/Camera_0/dynamic_NNNNN.png``).
+
 Every folder is written to a temporary sibling and renamed when complete.
 """
 
 from __future__ import annotations
 
 import datetime as dt
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -24,6 +29,8 @@ import numpy as np
 
 from orbsfm.io.atomic import atomic_directory, write_text
 from orbsfm.synth import rig
+from orbsfm.synth.effects import Effects, apply_photometric, body_motion, body_transforms, exposure_gains
+from orbsfm.synth.traffic import Traffic, dynamic_mask, make_traffic
 
 FPS = 10.0
 START_TIME = dt.datetime(2011, 9, 26, 13, 2, 25, tzinfo=dt.timezone.utc)
@@ -73,28 +80,66 @@ def _noop(_: int) -> None:
 
 @dataclass
 class Drive:
-    """A route through a world: what every layout writer renders from."""
+    """A route through a world: what every layout writer renders from.
+
+    ``vehicle_to_world`` includes the body's pitch, roll and heave when ``effects`` has a
+    suspension; ``gains`` is the camera gain per frame (:mod:`orbsfm.synth.effects`)."""
 
     world: object
     vehicle_to_world: np.ndarray  # (N, 4, 4)
     speed: np.ndarray  # (N,) m/s
     times: np.ndarray  # (N,) s
+    seed: int = 0
+    effects: Effects = field(default_factory=Effects)
+    gains: np.ndarray | None = None  # (N,); None: all ones
+    traffic: Traffic | None = None
+
+    def world_at(self, frame: int):
+        """The world as frame ``frame`` sees it (the movers where they are then)."""
+        return self.world if self.traffic is None else self.traffic.world_at(self.world, float(self.times[frame]))
+
+    def dynamic(self, r) -> np.ndarray | None:
+        """(H, W) uint8 dynamic mask of a render (255 on movers), None without traffic."""
+        return None if self.traffic is None else dynamic_mask(r.box, self.traffic).astype(np.uint8) * 255
+
+    def camera_view(self, rgb: np.ndarray, frame: int, camera: int = 0) -> np.ndarray:
+        """The camera's image of a clean render of ``frame`` (gain and sensor noise applied)."""
+        gain = 1.0 if self.gains is None else float(self.gains[frame])
+        return apply_photometric(rgb, self.effects, self.seed, frame, gain, camera)
 
 
-def make_drive(seed: int, frames: int, *, stops: bool = True) -> Drive:
+def make_drive(seed: int, frames: int, *, stops: bool = True, effects: Effects | None = None) -> Drive:
     from orbsfm.synth.city import make_world
     from orbsfm.synth.routes import make_route
 
+    effects = effects or Effects()
     world = make_world(seed)
     traj = make_route(world, seed, frames, fps=FPS, stops=stops)
-    return Drive(world, traj.vehicle_to_world(), np.asarray(traj.speed), np.asarray(traj.times))
+    T_wv = traj.vehicle_to_world()
+    if effects.moves_body:
+        T_wv = T_wv @ body_transforms(body_motion(effects, seed, np.asarray(traj.position)))
+    traffic = None
+    if effects.traffic > 0:
+        world, traffic = make_traffic(world, traj, seed, effects.traffic)
+    return Drive(world, T_wv, np.asarray(traj.speed), np.asarray(traj.times), seed=int(seed), effects=effects,
+                 gains=exposure_gains(effects, seed, frames) if effects.exposure > 0 else None, traffic=traffic)
 
 
-def _render(drive: Drive, T_wc: np.ndarray, size: tuple[int, int], condition: str = "clone"):
+def _render(drive: Drive, T_wc: np.ndarray, size: tuple[int, int], frame: int, camera: int = 0,
+            condition: str = "clone"):
     from orbsfm.synth.render import render, shade
 
-    r = render(drive.world, rig.intrinsics(size), T_wc, size[0], size[1])
-    return r, shade(r, condition)
+    r = render(drive.world_at(frame), rig.intrinsics(size), T_wc, size[0], size[1])
+    return r, drive.camera_view(shade(r, condition), frame, camera)
+
+
+def _write_mask(path: Path, mask: np.ndarray | None) -> None:
+    """A dynamic mask PNG (uint8, 255 on moving vehicles); nothing without traffic."""
+    if mask is not None:
+        import cv2
+
+        if not cv2.imwrite(str(path), mask):
+            raise OSError(f"{path}: could not write image")
 
 
 def _write_png(path: Path, rgb: np.ndarray) -> None:
@@ -238,10 +283,14 @@ def write_kitti_raw_drive(drive_dir: Path, drive: Drive, size: tuple[int, int] =
             img_dir.mkdir(parents=True)
             depth_dir.mkdir(parents=True)
             (tmp / f"image_{cam:02d}" / "timestamps.txt").write_text(stamps)
+            mask_dir = tmp / "dynamic" / f"image_{cam:02d}"
+            if drive.traffic is not None:
+                mask_dir.mkdir(parents=True)
             for i, T in enumerate(camera_poses_kitti_raw(drive, cam)):
-                r, rgb = _render(drive, T, size)
+                r, rgb = _render(drive, T, size, i, cam)
                 _write_png(img_dir / f"{i:010d}.png", rgb)
                 _write_depth_png(depth_dir / f"{i:010d}.png", r.depth, 256.0, 0)
+                _write_mask(mask_dir / f"{i:010d}.png", drive.dynamic(r))
                 progress(1)
 
 
@@ -263,15 +312,19 @@ def write_kitti_odometry(root: Path, sequence: str, drive: Drive, size: tuple[in
         depth_dir = tmp / f"depth_{camera}"
         img_dir.mkdir(parents=True)
         depth_dir.mkdir()
+        mask_dir = tmp / f"dynamic_{camera}"
+        if drive.traffic is not None:
+            mask_dir.mkdir()
         calib = [f"P{c}: " + " ".join(f"{v:.12e}" for v in rig.projection(size, c).ravel()) for c in range(4)]
         Tr = (np.eye(4) @ rig.T_CAM0UNRECT_VELO)[:3].ravel()
         calib.append("Tr: " + " ".join(f"{v:.12e}" for v in Tr))
         (tmp / "calib.txt").write_text("\n".join(calib) + "\n")
         (tmp / "times.txt").write_text("".join(f"{t:.6e}\n" for t in drive.times))
         for i, T in enumerate(T_w_cam0 @ np.linalg.inv(T_camN_cam0)):
-            r, rgb = _render(drive, T, size)
+            r, rgb = _render(drive, T, size, i, camera)
             _write_png(img_dir / f"{i:06d}.png", rgb)
             _write_depth_png(depth_dir / f"{i:06d}.png", r.depth, 256.0, 0)
+            _write_mask(mask_dir / f"{i:06d}.png", drive.dynamic(r))
             progress(1)
     pose_dir = root / "poses"
     pose_dir.mkdir(parents=True, exist_ok=True)
@@ -304,6 +357,8 @@ def write_vkitti2_scene(scene_dir: Path, drive: Drive, conditions: Sequence[str]
             c = tmp / cond
             (c / "frames" / "rgb" / "Camera_0").mkdir(parents=True)
             (c / "frames" / "depth" / "Camera_0").mkdir(parents=True)
+            if drive.traffic is not None:
+                (c / "frames" / "dynamic" / "Camera_0").mkdir(parents=True)
             intr = ["frame cameraID K[0,0] K[1,1] K[0,2] K[1,2]"]
             extr = ["frame cameraID r1,1 r1,2 r1,3 t1 r2,1 r2,2 r2,3 t2 r3,1 r3,2 r3,3 t3 0 0 0 1"]
             for i in range(n):
@@ -314,9 +369,11 @@ def write_vkitti2_scene(scene_dir: Path, drive: Drive, conditions: Sequence[str]
             (c / "extrinsic.txt").write_text("\n".join(extr) + "\n")
             dirs[cond] = c
         for i in range(n):
-            r = render(drive.world, K, T_w_cam0[i], size[0], size[1])
+            r = render(drive.world_at(i), K, T_w_cam0[i], size[0], size[1])
+            mask = drive.dynamic(r)
             for cond, c in dirs.items():
-                rgb = shade(r, cond)
+                rgb = drive.camera_view(shade(r, cond), i)
+                _write_mask(c / "frames" / "dynamic" / "Camera_0" / f"dynamic_{i:05d}.png", mask)
                 cv2.imwrite(str(c / "frames" / "rgb" / "Camera_0" / f"rgb_{i:05d}.jpg"),
                             cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 95])
                 _write_depth_png(c / "frames" / "depth" / "Camera_0" / f"depth_{i:05d}.png", r.depth, 100.0, 65535)

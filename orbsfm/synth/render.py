@@ -57,7 +57,8 @@ class Render:
     normal_class: (H, W) uint8: 0 sky, 1 ground (up), 2 +x facing, 3 -x facing,
     4 +z facing, 5 -z facing, 6 box top (up). ray_up: (H, W) float32 sine of the
     ray's elevation above the horizon. cloud: (H, W) float32 cloud density in
-    [0, 1] (0 off the sky).
+    [0, 1] (0 off the sky). box: (H, W) int32 row of ``World.boxes`` seen, -1 for
+    ground and sky.
     """
 
     albedo: np.ndarray
@@ -65,6 +66,7 @@ class Render:
     normal_class: np.ndarray
     ray_up: np.ndarray
     cloud: np.ndarray
+    box: np.ndarray | None = None  # (H, W) int32: the world box each pixel shows, -1 for ground and sky
 
 
 def _face_planes(b: np.ndarray, cam: np.ndarray) -> list[tuple[int, int, float, np.ndarray]]:
@@ -185,7 +187,8 @@ def render(world: World, K: np.ndarray, T_wc: np.ndarray, width: int, height: in
                 np.copyto(dview, t, where=m)
                 face[v0 : v1 + 1, u0 : u1 + 1][m] = 8 * (int(bi) + 1) + local
     albedo, ncls, ray_up, cloud = _texture(world, K, cam, D, depth, face)
-    return Render(albedo=albedo, depth=depth, normal_class=ncls, ray_up=ray_up, cloud=cloud)
+    box = np.where(face > 0, (face >> 3) - 1, -1).astype(np.int32)
+    return Render(albedo=albedo, depth=depth, normal_class=ncls, ray_up=ray_up, cloud=cloud, box=box)
 
 
 _REMAP_COLS = 4096

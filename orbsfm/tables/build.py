@@ -34,6 +34,28 @@ PROTOCOL = ("run", "adapt_id", "align", "precision", "segment_lengths_m", "frame
 REFERENCE_METHODS = {"constant velocity"}  # shown, never bold: the guess every method must beat
 
 
+@dataclass(frozen=True)
+class Spread:
+    """Mean and sample standard deviation (ddof 1; 0 for one value) of n values."""
+
+    mean: float
+    std: float
+    n: int
+
+    @classmethod
+    def of(cls, values: Sequence[float]) -> "Spread | None":
+        if not values:
+            return None
+        n = len(values)
+        mean = math.fsum(values) / n
+        std = math.sqrt(math.fsum((v - mean) ** 2 for v in values) / (n - 1)) if n > 1 else 0.0
+        return cls(mean, std, n)
+
+    def text(self, digits: int = 3, sign: bool = False) -> str:
+        f = f"{{:{'+' if sign else ''}.{digits}f}}"
+        return f.format(self.mean) if self.n == 1 else f"{f.format(self.mean)} ± {self.std:.{digits}f}"
+
+
 @dataclass
 class Table:
     """The rows of one table (dicts with the CSV's columns) and what they were read from."""
@@ -60,11 +82,31 @@ class Table:
     def layout(self) -> Layout:
         return LAYOUTS[self.name]
 
-    def cell(self, row: tuple, col: tuple, metric: str) -> float | None:
+    def values(self, row: tuple, col: tuple, metric: str) -> list[float]:
+        """The metric of every seed of one cell, in seed order (NaN left out)."""
+        out = []
         for r in self.rows:
             if tuple(r[k] for k in self.row_keys) == row and tuple(r[k] for k in self.col_keys) == col:
-                return r[metric]
-        return None
+                v = r.get(metric)
+                if v is not None and not (isinstance(v, float) and math.isnan(v)):
+                    out.append(float(v))
+        return out
+
+    def stat(self, row: tuple, col: tuple, metric: str) -> Spread | None:
+        """Mean, standard deviation and n over the seeds of one cell (None: no value)."""
+        return Spread.of(self.values(row, col, metric))
+
+    def cell(self, row: tuple, col: tuple, metric: str) -> float | None:
+        """The cell's mean over its seeds (its one value with one seed)."""
+        s = self.stat(row, col, metric)
+        return None if s is None else s.mean
+
+    def seed_counts(self) -> dict[tuple, int]:
+        """{row: how many seeds its cells hold} (the most over its columns)."""
+        out: dict[tuple, int] = {}
+        for r in self.row_ids:
+            out[r] = max((len(self.values(r, c, METRICS[0])) for c in self.col_ids), default=0)
+        return out
 
     @property
     def row_ids(self) -> list[tuple]:
@@ -116,7 +158,9 @@ def build_table(spec: TableSpec | Mapping[str, Any], graph: ProvenanceGraph | No
         row.update(run=cell.get("run"), adapt_id=cell.get("adapt_id"), align=m.get("align"),
                    precision=m.get("precision"), frames_evaluated=m.get("frames"),
                    segment_lengths_m=" ".join(f"{v:g}" for v in m.get("segment_lengths_m", [])) or None,
-                   seed=facts.get("seed"), code_version=facts.get("code_version"))
+                   seed=facts.get("seed", cell.get("seed")), code_version=facts.get("code_version"))
+        # what the claims read (not CSV columns): the configured run, its adaptation and SOA steps
+        row.update({k: cell.get(k) for k in ("base_run", "posenet", "adaptation", "soa_steps", "kind")})
         rows.append(row)
     return Table(spec.name, rows, row_keys, col_keys, dict(spec.protocol))
 
@@ -159,45 +203,73 @@ def _fmt(v: float | None, digits: int = 3) -> str:
     return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
 
 
+def best_beyond_spread(spreads: Mapping[Any, Spread]) -> Any | None:
+    """The key of the lowest mean if it beats the next lowest by more than the larger of their two
+    standard deviations (one candidate: that one), else None: a best within the spread is no best."""
+    ranked = sorted(spreads, key=lambda k: spreads[k].mean)
+    if not ranked:
+        return None
+    if len(ranked) == 1:
+        return ranked[0]
+    first, second = spreads[ranked[0]], spreads[ranked[1]]
+    return ranked[0] if second.mean - first.mean > max(first.std, second.std) else None
+
+
 def _grid(name: str, row_ids: Sequence[tuple], col_ids: Sequence[tuple], value, bold: bool, digits: int = 3,
-          metrics: Mapping[str, str] = METRIC_NAMES) -> str:
-    """One line per row and metric (``metrics``: key -> label), one column per column id."""
+          metrics: Mapping[str, str] = METRIC_NAMES, seeds: Mapping[tuple, int] | None = None) -> str:
+    """One line per row and metric (``metrics``: key -> label), one column per column id.
+
+    ``value(row, col, metric)`` gives a :class:`Spread`, a float, a text or None; ``bold`` marks the
+    best of each column where it beats the next by more than the spread (:func:`best_beyond_spread`);
+    ``seeds``: {row: n} adds "(n seeds)" to the row heads that have more than one.
+    """
     layout = LAYOUTS[name]
     heads = list(layout.row_heads)
     lines = ["| " + " | ".join([*heads, "Metric", *(layout.col_header(c) for c in col_ids)]) + " |",
              "|" + "---|" * (len(heads) + 1 + len(col_ids))]
-    best: dict[tuple, float] = {}
+
+    def spread(v: Any) -> Spread | None:
+        if isinstance(v, Spread):
+            return v
+        if isinstance(v, (int, float)) and not math.isnan(v):
+            return Spread(float(v), 0.0, 1)
+        return None
+
+    best: dict[tuple, tuple] = {}
     if bold:
         for metric in metrics:
             for c in col_ids:
-                vals = [value(r, c, metric) for r in row_ids if r[0] not in REFERENCE_METHODS]
-                vals = [v for v in vals if v is not None and not math.isnan(v)]
-                if vals:
-                    best[(metric, c)] = min(vals)
+                found = {r: spread(value(r, c, metric)) for r in row_ids if r[0] not in REFERENCE_METHODS}
+                winner = best_beyond_spread({r: v for r, v in found.items() if v is not None})
+                if winner is not None:
+                    best[(metric, c)] = winner
     for r in row_ids:
         for i, metric in enumerate(metrics):
             cells = []
             for c in col_ids:
                 v = value(r, c, metric)
-                text = _fmt(v, digits) if not isinstance(v, str) else v
-                if bold and r[0] not in REFERENCE_METHODS and v is not None and best.get((metric, c)) == v:
+                text = v if isinstance(v, str) else (v.text(digits) if isinstance(v, Spread) else _fmt(v, digits))
+                if best.get((metric, c)) == r:
                     text = f"**{text}**"
                 cells.append(text)
             head = layout.row_header(r) if i == 0 else [""] * len(heads)
+            if i == 0 and seeds and seeds.get(r, 1) > 1:
+                head[0] += f" ({seeds[r]} seeds)"
             lines.append("| " + " | ".join([*head, metrics[metric], *cells]) + " |")
     return "\n".join(lines)
 
 
 def _turn_text(table: Table, row: tuple, col: tuple) -> str:
-    """``predicted / true`` total turn of one cell, degrees with a sign (+ = right)."""
-    turn, true = table.cell(row, col, "turn_deg"), table.cell(row, col, "turn_gt_deg")
+    """``predicted / true`` total turn of one cell, degrees with a sign (+ = right); the predicted
+    one as mean ± std over the seeds."""
+    turn, true = table.stat(row, col, "turn_deg"), table.stat(row, col, "turn_gt_deg")
     if turn is None and true is None:
         return "n/a"
 
-    def fmt(v: float | None) -> str:
-        return "n/a" if v is None else f"{v:+.1f}"
+    def fmt(v: Spread | None) -> str:
+        return "n/a" if v is None else v.text(1, sign=True)
 
-    return f"{fmt(turn)} / {fmt(true)}"
+    return f"{fmt(turn)} / {fmt(true and Spread(true.mean, 0.0, 1))}"
 
 
 def _difference(table: Table, ptab: Mapping[tuple, Mapping[tuple, Mapping[str, float]]],
@@ -241,13 +313,21 @@ def to_markdown(table: Table, paper: Mapping[str, Any] | None, synthetic: bool) 
         out += ["> **Synthetic data** (the embedded default world): sequences share only their names "
                 "with the paper's, so the paper's values below are for reading beside only, and no "
                 "difference from them is shown.", ""]
-    out += [_grid(name, rows, cols, lambda r, c, m: table.cell(r, c, m), bold=True), ""]
+    seeds = table.seed_counts()
+    if max(seeds.values(), default=1) > 1:
+        out += ["Each cell is the mean ± standard deviation over the row's training seeds; a best is bold "
+                "only where it beats the next by more than the larger of their two spreads.", ""]
+    out += [_grid(name, rows, cols, table.stat, bold=True, seeds=seeds), ""]
     out += ["## Total turn (degrees, predicted / true)", "",
             "The sum of each step's yaw, positive turning right, over the evaluated frames "
             "(no alignment needed: relative rotations do not depend on it); "
             "a model can match the speed and miss the turn.", "",
             _grid(name, rows, cols, lambda r, c, m: _turn_text(table, r, c), bold=False,
-                  metrics={"turn": "Turn (deg)"}), ""]
+                  metrics={"turn": "Turn (deg)"}, seeds=seeds), ""]
+    if table.layout.by_method:
+        from orbsfm.tables.claims import claims_section
+
+        out += claims_section(table)
     if paper:
         ptab = paper_table(name, paper)
         if ptab:

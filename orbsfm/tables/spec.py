@@ -17,6 +17,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from orbsfm.config import imported_networks, seed_runs
 from orbsfm.errors import InvalidValueError
 
 CONDITION_LETTERS = {"kitti": "K", "clone": "C", "fog": "F", "morning": "M"}  # Table III's column heads
@@ -62,6 +63,13 @@ def table_config(config: Mapping[str, Any]) -> dict[str, Any]:
     return {"tables": config.get("tables", {}), "adaptation": config.get("adaptation", {}),
             "evaluation": config.get("evaluation", {}), "synthetic": config.get("synthetic") is not None,
             "trained": "training" in config,
+            # {run: [[model folder, seed], ...]}: the seeds each configured run is trained with
+            "seeds": {run: [list(x) for x in seed_runs(config.get("training"), run)]
+                      for run in [*(config.get("training") or {}).get("runs", {}), *config.get("imported", {})]},
+            # {run: PoseNet}: what the claims compare (ORB-guided PoseNets against the baseline)
+            "posenets": {**{run: {**(config.get("training") or {}).get("defaults", {}), **entry}.get("posenet", "attention")
+                            for run, entry in (config.get("training") or {}).get("runs", {}).items()},
+                         **{run: imported_networks(e)["posenet"] for run, e in config.get("imported", {}).items()}},
             "datasets": {"kitti_odometry": datasets.get("kitti_odometry"), "vkitti2": datasets.get("vkitti2")}}
 
 
@@ -148,7 +156,14 @@ class _Cells:
         from orbsfm.adapt.options import SoaOptions
 
         self.cfg = table_cfg
-        self.adapt_of = {name: SoaOptions.from_mapping(v).adapt_id for name, v in table_cfg["adaptation"].items()}
+        settings = {name: SoaOptions.from_mapping(v) for name, v in table_cfg["adaptation"].items()}
+        self.adapt_of = {name: o.adapt_id for name, o in settings.items()}
+        self.steps_of = {name: o.iterations for name, o in settings.items()}  # 0: the BatchNorm-only control
+
+    def seeds(self, run: str) -> list[tuple[int, str, int | None]]:
+        """[(seed index, model folder, seed)] of a configured run (one, seed None, if the config
+        predates the seeds)."""
+        return [(i, folder, seed) for i, (folder, seed) in enumerate(self.cfg.get("seeds", {}).get(run, [[run, None]]))]
 
     def model(self, run: str, adapt_id: str, dataset: str, sequence: str, **keys: Any) -> dict[str, Any]:
         return dict(kind="model", run=run, adapt_id=adapt_id, dataset=dataset, sequence=sequence,
@@ -166,9 +181,12 @@ class _Cells:
         for m in methods:
             run, adaptation = m.split("/")
             adapt_id = "none" if adaptation == "none" else self.adapt_of[adaptation]
+            steps = None if adaptation == "none" else self.steps_of[adaptation]
             for dataset, seq, keys in sequences:
-                cells.append(self.model(run, adapt_id, dataset, seq, method=method_label(run, adaptation),
-                                        adaptation=adaptation, **keys))
+                for i, folder, seed in self.seeds(run):
+                    cells.append(self.model(folder, adapt_id, dataset, seq, method=method_label(run, adaptation),
+                                            base_run=run, posenet=self.cfg.get("posenets", {}).get(run),
+                                            adaptation=adaptation, soa_steps=steps, seed=seed, seed_index=i, **keys))
         if with_guess:
             for dataset, seq, keys in sequences:
                 cells.append(self.model("constant_velocity", "none", dataset, seq, method="constant velocity", **keys)
@@ -190,9 +208,10 @@ class _Cells:
         return cells
 
     def table2(self, t: Mapping[str, Any]) -> list[dict[str, Any]]:
-        return [self.model(t["run"], o.adapt_id, "kitti_odometry", s, iterations=o.iterations,
-                           selective=o.selective, frames=o.snippet_length)
-                for _, o in _table2_variants(self.cfg) for s in t["sequences"]]
+        return [self.model(folder, o.adapt_id, "kitti_odometry", s, iterations=o.iterations,
+                           selective=o.selective, frames=o.snippet_length, base_run=t["run"], seed=seed,
+                           seed_index=i)
+                for _, o in _table2_variants(self.cfg) for s in t["sequences"] for i, folder, seed in self.seeds(t["run"])]
 
     def table3(self, t: Mapping[str, Any]) -> list[dict[str, Any]]:
         vk2 = self.cfg["datasets"]["vkitti2"]

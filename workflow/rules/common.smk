@@ -15,7 +15,7 @@ envvars:
 
 os.environ["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
 
-from orbsfm.config import imported_networks, validate_config
+from orbsfm.config import imported_networks, seed_runs, training_runs, validate_config
 from orbsfm.evaluate.protocol import protocol as evaluation_protocol
 from orbsfm.tables.spec import ground_truth_path, slug, soa_settings, table_config, table_specs
 from orbsfm.orb.params import OrbParams, orb_id
@@ -89,16 +89,15 @@ def parent(path, levels=1):
 
 
 IMPORTED = config.get("imported", {})
+# model folder -> options: every training run once per seed of training.seeds (models/{run}-seed{n}/)
+TRAINING_RUNS = training_runs(config.get("training"))
 
 
 def run_options(run):
-    """JSON options of one training run: defaults updated by the run's own entry (imported: its PoseNet)."""
-    import json
-
+    """JSON options of one model folder: defaults updated by the run's entry and its seed (imported: its PoseNet)."""
     if run in IMPORTED:
         return json.dumps(imported_networks(IMPORTED[run]))
-    opts = {**config["training"]["defaults"], **config["training"]["runs"][run]}
-    return json.dumps(opts, sort_keys=True)
+    return json.dumps(TRAINING_RUNS[run], sort_keys=True)
 
 
 def kitti_raw_training_stores(kind):
@@ -111,7 +110,7 @@ def kitti_raw_training_stores(kind):
 EVAL = evaluation_protocol(config.get("evaluation"))  # align, precision, segment_lengths
 # a prepared store -> a KITTI pose file (`orbsfm export-poses` / `constant-velocity`)
 STORE_POSES_INPUT = dict(store="prepared/{dataset}/{sequence}.zarr", src=sources("orbsfm.cli.inspect"))
-RUNS = [*config.get("training", {}).get("runs", {}), *config.get("imported", {})]
+RUNS = [*TRAINING_RUNS, *IMPORTED]
 TABLES = config.get("tables", {})
 
 
@@ -155,9 +154,10 @@ EXTERNAL = {slug(label): folder for label, folder in TABLES.get("table1", {}).ge
 
 # ---- figures
 def trajectory_cells(dataset, sequence):
-    """The table1/table3 cells on one sequence: the methods its trajectory figure draws."""
+    """The table1/table3 cells on one sequence: the methods its trajectory figure draws (each
+    method's first seed: the figure stays readable; the tables give the spread)."""
     return [c for name in ("table1", "table3") for c in table_cells(name)
-            if c["dataset"] == dataset and c["sequence"] == sequence]
+            if c["dataset"] == dataset and c["sequence"] == sequence and c.get("seed_index", 0) == 0]
 
 
 def trajectory_figures(tables=("table1", "table3")):
@@ -167,6 +167,8 @@ def trajectory_figures(tables=("table1", "table3")):
 
 
 FIG_ATT = config.get("figures", {}).get("attention")
+# the attention figure draws the run's first seed
+FIG_ATT_RUN = seed_runs(config.get("training"), FIG_ATT["run"])[0][0] if FIG_ATT else None
 
 
 def attention_figures():

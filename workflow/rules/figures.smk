@@ -32,7 +32,7 @@ rule plot_attention:
         report("results/figures/attention/{dataset}/{sequence}.png",
                caption="../report/attention.rst", category="Attention"),
     input:
-        checkpoint=lambda w: f"models/{FIG_ATT['run']}/checkpoint_best.pt",
+        checkpoint=lambda w: f"models/{FIG_ATT_RUN}/checkpoint_best.pt",
         store="prepared/{dataset}/{sequence}.zarr",
         orb=f"orb/{ORB_ID}/{{dataset}}/{{sequence}}.zarr",
         src=sources("orbsfm.cli.figures"),

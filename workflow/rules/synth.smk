@@ -5,6 +5,8 @@ if SYN is not None:
 
     SYN_ROOT = SYN["root"]
     SYN_SIZE = "{}x{}".format(*SYN["native_size"])
+    # exposure, sensor noise, suspension (orbsfm/synth/effects.py): one JSON for every layout
+    SYN_EFFECTS = json.dumps(SYN.get("effects", {}), sort_keys=True)
 
     rule synth_kitti_raw_calib:
         output:
@@ -34,6 +36,7 @@ if SYN is not None:
             seed=lambda w: derived_seed(SYN["seed"], "kitti_raw", f"{w.date}_drive_{w.number}"),
             frames=SYN["kitti_raw"]["frames"],
             size=SYN_SIZE,
+            effects=SYN_EFFECTS,
             cameras=" ".join(str(int(c)) for c in RAW["cameras"]),
         wildcard_constraints:
             date=r"\d{4}_\d{2}_\d{2}",
@@ -47,7 +50,7 @@ if SYN is not None:
             ENV
         shell:
             "orbsfm synth kitti-raw-drive --out {output} --seed {params.seed} "
-            "--frames {params.frames} --size {params.size} --cameras {params.cameras} > {log} 2>&1"
+            "--frames {params.frames} --size {params.size} --cameras {params.cameras} --effects {params.effects:q} > {log} 2>&1"
 
     rule synth_kitti_odometry:
         output:
@@ -60,6 +63,7 @@ if SYN is not None:
             seed=lambda w: derived_seed(SYN["seed"], "kitti_odometry", w.sequence),
             frames=SYN["kitti_odometry"]["frames"],
             size=SYN_SIZE,
+            effects=SYN_EFFECTS,
         threads: threads_of("synth")
         resources:
             **resources_of("synth"),
@@ -69,7 +73,7 @@ if SYN is not None:
             ENV
         shell:
             "orbsfm synth kitti-odometry --root {params.root} --sequence {wildcards.sequence} "
-            "--seed {params.seed} --frames {params.frames} --size {params.size} > {log} 2>&1"
+            "--seed {params.seed} --frames {params.frames} --size {params.size} --effects {params.effects:q} > {log} 2>&1"
 
     rule synth_vkitti2:
         output:
@@ -80,6 +84,7 @@ if SYN is not None:
             seed=lambda w: derived_seed(SYN["seed"], "vkitti2", w.scene),
             frames=SYN["vkitti2"]["frames"],
             size=SYN_SIZE,
+            effects=SYN_EFFECTS,
             conditions=" ".join(SYN["vkitti2"]["conditions"]),
         threads: threads_of("synth")
         resources:
@@ -90,4 +95,4 @@ if SYN is not None:
             ENV
         shell:
             "orbsfm synth vkitti2 --out {output} --conditions {params.conditions} --seed {params.seed} "
-            "--frames {params.frames} --size {params.size} > {log} 2>&1"
+            "--frames {params.frames} --size {params.size} --effects {params.effects:q} > {log} 2>&1"

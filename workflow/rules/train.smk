@@ -21,7 +21,7 @@ if "training" in config and RAW is not None:
             orb_dir=lambda w, input: parent(input.orb[0]) if input.orb else "none",
             out=lambda w, output: parent(output.best),
         wildcard_constraints:
-            run="|".join(config["training"]["runs"]),
+            run="|".join(TRAINING_RUNS),
         threads: threads_of("train")
         priority: 1  # trainings before the adaptations of finished runs: they are the critical path
         resources:

@@ -119,6 +119,19 @@ properties:
       root: {type: string, description: folder the synthetic trees are written to}
       seed: {type: integer, minimum: 0}
       native_size: {$ref: "#/$defs/size"}
+      effects:
+        description: >-
+          what real driving has that a clean render lacks (orbsfm/synth/effects.py), each a
+          deterministic function of the sequence seed and frame, 0 = off
+        type: object
+        additionalProperties: false
+        properties:
+          exposure: {type: number, minimum: 0, description: "std of the per-frame log camera gain (an AR(1) walk, 1 s)"}
+          noise: {type: number, minimum: 0, description: "sensor noise std, 8-bit levels"}
+          suspension: {type: number, minimum: 0, description: "body pitch and roll amplitude, degrees"}
+          heave: {type: number, minimum: 0, description: "body heave amplitude, metres"}
+          bump_every_m: {type: number, exclusiveMinimum: 0, description: "mean distance between road bumps"}
+          traffic: {type: integer, minimum: 0, description: "vehicles that drive per route, with a dynamic mask per frame"}
       kitti_raw:
         type: object
         additionalProperties: false
@@ -232,6 +245,14 @@ properties:
     required: [defaults, runs]
     properties:
       defaults: {$ref: "#/$defs/run"}
+      seeds:
+        description: >-
+          train every run once per seed, from the same prepared stores and ORB cache; the run's own
+          seed keeps its folder (models/{run}/), the others go to models/{run}-seed{n}/; the tables
+          give each cell as mean and standard deviation over the seeds
+        type: array
+        minItems: 1
+        items: {type: integer, minimum: 0}
       runs:
         type: object
         minProperties: 1

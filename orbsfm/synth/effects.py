@@ -1,0 +1,165 @@
+"""What real driving has that a clean render lacks, each a knob under ``synthetic.effects``.
+
+Every effect is a deterministic function of the sequence's seed and the frame
+index, so the ground truth knows it exactly:
+
+- ``exposure``: a per-frame camera gain ``exp(g_i)``, ``g`` a smooth random walk
+  (AR(1), 1 s correlation) of standard deviation ``exposure`` (log units), as an
+  auto-exposure hunting between frames: brightness constancy no longer holds;
+- ``noise``: sensor noise, Gaussian, of standard deviation ``noise`` 8-bit levels,
+  independent per pixel, channel and frame (two equal views are no longer
+  identical, so "no motion while stopped" is no longer given by construction);
+- ``suspension``: body pitch and roll, degrees, and ``heave`` (metres) from road
+  bumps: the ego-motion gets all six degrees of freedom. Each is a sum of a slow
+  sway and decaying bumps, driven by the distance travelled (a stopped car is
+  still);
+- ``traffic``: other vehicles that drive (:mod:`orbsfm.synth.traffic`), their
+  pixels in a per-frame dynamic mask.
+
+The vehicle pose of the trajectory (what every layout's ground truth is written
+from) includes the suspension; the photometric effects touch the image only.
+All off at 0 (the default): the render is then bit for bit what it was.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from orbsfm.errors import InvalidValueError
+
+FPS = 10.0
+
+
+@dataclass(frozen=True)
+class Effects:
+    """Amplitudes of the effects (0: off).
+
+    Attributes:
+        exposure: standard deviation of the per-frame log gain.
+        noise: sensor noise standard deviation, 8-bit levels.
+        suspension: pitch and roll amplitude, degrees.
+        heave: body heave amplitude, metres.
+        bump_every_m: mean distance between road bumps, metres.
+        traffic: vehicles that drive, per route (:mod:`orbsfm.synth.traffic`).
+    """
+
+    exposure: float = 0.0
+    noise: float = 0.0
+    suspension: float = 0.0
+    heave: float = 0.0
+    bump_every_m: float = 15.0
+    traffic: int = 0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if getattr(self, f.name) < 0:
+                raise InvalidValueError(f"synthetic.effects.{f.name} must be >= 0, got {getattr(self, f.name)}")
+        if self.bump_every_m <= 0:
+            raise InvalidValueError(f"synthetic.effects.bump_every_m must be > 0, got {self.bump_every_m}")
+
+    @classmethod
+    def from_mapping(cls, m: Mapping[str, Any] | None) -> "Effects":
+        m = dict(m or {})
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(m) - names)
+        if unknown:
+            raise InvalidValueError(f"synthetic.effects: unknown key(s) {unknown}; allowed: {sorted(names)}")
+        return cls(**{k: int(v) if k == "traffic" else float(v) for k, v in m.items()})
+
+    def to_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+    @property
+    def photometric(self) -> bool:
+        return self.exposure > 0 or self.noise > 0
+
+    @property
+    def moves_body(self) -> bool:
+        return self.suspension > 0 or self.heave > 0
+
+
+def _rng(seed: int, *stream: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([int(seed), 0xEFFEC7, *stream]))
+
+
+def exposure_gains(effects: Effects, seed: int, n: int) -> np.ndarray:
+    """(n,) float64 camera gain per frame: ``exp(g)``, g an AR(1) walk (1 s correlation) of
+    standard deviation ``effects.exposure``; all ones when off."""
+    if effects.exposure == 0 or n == 0:
+        return np.ones(n)
+    a = float(np.exp(-1.0 / FPS))  # 1 s correlation at 10 Hz
+    e = _rng(seed, 1).standard_normal(n)
+    g = np.empty(n)
+    g[0] = e[0]
+    for i in range(1, n):
+        g[i] = a * g[i - 1] + np.sqrt(1 - a * a) * e[i]
+    return np.exp(effects.exposure * g)
+
+
+def apply_photometric(rgb: np.ndarray, effects: Effects, seed: int, frame: int, gain: float,
+                      camera: int = 0) -> np.ndarray:
+    """The camera's view of a clean render: ``rgb`` (H, W, 3) uint8 times ``gain``, plus sensor
+    noise (seeded by sequence, frame and camera), rounded and clipped to uint8."""
+    if not effects.photometric:
+        return rgb
+    img = rgb.astype(np.float32) * np.float32(gain)
+    if effects.noise > 0:
+        img += np.float32(effects.noise) * _rng(seed, 2, frame, camera).standard_normal(img.shape, dtype=np.float32)
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def _distance(position: np.ndarray) -> np.ndarray:
+    """(N,) distance travelled along (N, 2) ground positions, from 0."""
+    step = np.linalg.norm(np.diff(position, axis=0), axis=1) if len(position) > 1 else np.zeros(0)
+    return np.concatenate([[0.0], np.cumsum(step)])
+
+
+def body_motion(effects: Effects, seed: int, position: np.ndarray) -> np.ndarray:
+    """(N, 3) float64 pitch (rad, + = nose down), roll (rad, + = right side down) and heave
+    (m, + = up) of the body over the ground, as functions of the distance travelled.
+
+    Each is a slow sway (wavelength 20-40 m) plus bumps spaced ``bump_every_m`` on average,
+    each a decaying oscillation of the suspension (1.2 m wavelength at speed, 3 m decay)
+    that starts as the wheels cross it; the pitch lags the heave by a quarter wave.
+    """
+    n = len(position)
+    out = np.zeros((n, 3))
+    if not effects.moves_body or n == 0:
+        return out
+    s = _distance(position)
+    rng = _rng(seed, 3)
+    amp = np.array([np.radians(effects.suspension), np.radians(effects.suspension), effects.heave])
+    for k in range(3):
+        lam, phase = rng.uniform(20.0, 40.0), rng.uniform(0, 2 * np.pi)
+        out[:, k] = 0.4 * amp[k] * np.sin(2 * np.pi * s / lam + phase)
+    n_bumps = int(np.ceil(s[-1] / effects.bump_every_m)) + 1
+    starts = np.sort(rng.uniform(0.0, max(s[-1], 1.0), n_bumps))
+    sizes = rng.uniform(0.5, 1.0, (n_bumps, 3)) * rng.choice([-1.0, 1.0], (n_bumps, 3))
+    for b, s0 in enumerate(starts):
+        d = s - s0
+        on = d > 0
+        decay = np.exp(-d[on] / 3.0)
+        wave = 2 * np.pi * d[on] / 1.2
+        out[on, 0] += 0.6 * amp[0] * sizes[b, 0] * decay * np.sin(wave)
+        out[on, 1] += 0.6 * amp[1] * sizes[b, 1] * decay * np.sin(wave)
+        out[on, 2] += 0.6 * amp[2] * abs(sizes[b, 2]) * decay * (1 - np.cos(wave)) * 0.5
+    return out
+
+
+def body_transforms(motion: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) body-to-vehicle transforms of :func:`body_motion`'s (N, 3): vehicle frame
+    x right, y down, z forward; pitch about x (nose down), roll about z (right side down),
+    heave along -y, about the point on the ground below the reference point."""
+    n = len(motion)
+    T = np.tile(np.eye(4), (n, 1, 1))
+    for i, (p, r, h) in enumerate(motion):
+        cp, sp, cr, sr = np.cos(p), np.sin(p), np.cos(r), np.sin(r)
+        Rx = np.array([[1, 0, 0], [0, cp, sp], [0, -sp, cp]])  # + p: z forward tips towards +y (down)
+        Rz = np.array([[cr, -sr, 0], [sr, cr, 0], [0, 0, 1]])  # + r: x right tips towards +y (down)
+        T[i, :3, :3] = Rz @ Rx
+        T[i, 1, 3] = -h
+    return T

@@ -1,0 +1,147 @@
+"""The paper's two claims, read off a table over seeds and routes, in plain words.
+
+- **ORB guidance**: each ORB-guided PoseNet (concat, attention) against the baseline
+  PoseNet, under the same adaptation. Different trainings, so unpaired: each side's
+  ATE over its seeds x routes, as a fraction of the constant-velocity guess on the
+  same route (routes differ in length; the guess puts them on one scale).
+- **SOA**: each SOA setting against no adaptation of the same model (same seed, same
+  route: paired), as the ratio of their ATEs. A setting with no gradient step (the
+  BatchNorm-only control: train-mode batch statistics, one look) splits SOA's gain
+  into what the statistics give and what the steps add.
+
+A difference is called real only where it exceeds the spread: the larger of the two
+standard deviations (ORB), or the ratio's own standard deviation around 1 (SOA).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from orbsfm.tables.build import Spread, Table
+
+GUIDED = ("concat", "attention")  # PoseNets that read ORB, each against "baseline"
+
+
+def _spread(values: list[float]) -> Spread | None:
+    from orbsfm.tables.build import Spread
+
+    return Spread.of(values)
+
+
+def _ates(table: Table) -> dict[tuple[str, str], dict[tuple, float]]:
+    """{(base run, adaptation): {(seed, column): ATE / guess ATE}} (ATE alone without a guess row)."""
+    cols = table.col_keys
+    guess = {tuple(r[k] for k in cols): r["ate_m"] for r in table.rows if r.get("kind") == "constant_velocity"}
+    out: dict[tuple[str, str], dict[tuple, float]] = defaultdict(dict)
+    for r in table.rows:
+        if r.get("kind") != "model" or r.get("base_run") is None:
+            continue
+        col = tuple(r[k] for k in cols)
+        ate = r["ate_m"]
+        if guess:
+            if not guess.get(col):
+                continue
+            ate = ate / guess[col]
+        out[(r["base_run"], r.get("adaptation") or "none")][(r.get("seed"), col)] = ate
+    return out
+
+
+def _posenets(table: Table) -> dict[str, str]:
+    return {r["base_run"]: r.get("posenet") for r in table.rows if r.get("base_run")}
+
+
+def _steps(table: Table) -> dict[str, int | None]:
+    return {r.get("adaptation") or "none": r.get("soa_steps") for r in table.rows if r.get("base_run")}
+
+
+def _n_text(n: int, seeds: int, routes: int) -> str:
+    return f"n = {n}: {seeds} seed{'s' * (seeds != 1)} x {routes} route{'s' * (routes != 1)}"
+
+
+def orb_claims(table: Table, unit: str) -> list[str]:
+    """One line per ORB-guided run against each baseline run, for every adaptation both have."""
+    ates, posenets = _ates(table), _posenets(table)
+    lines = []
+    baselines = [r for r, p in posenets.items() if p == "baseline"]
+    guided = [r for r, p in posenets.items() if p in GUIDED]
+    for g in guided:
+        for b in baselines:
+            for adaptation in dict.fromkeys(a for run, a in ates if run == g):
+                A, B = ates.get((g, adaptation)), ates.get((b, adaptation))
+                if not A or not B:
+                    continue
+                sa, sb = _spread(list(A.values())), _spread(list(B.values()))
+                assert sa is not None and sb is not None
+                seeds = len({s for s, _ in A})
+                routes = len({c for _, c in A})
+                d = sa.mean - sb.mean
+                spread = max(sa.std, sb.std)
+                how = ("lower" if d < 0 else "higher") + (" by more than the spread" if abs(d) > spread
+                                                          else ", within the spread: not separated")
+                if sa.n == 1 or sb.n == 1:
+                    how = ("lower" if d < 0 else "higher") + " (one value each: no spread to compare with)"
+                where = "without adaptation" if adaptation == "none" else f"both under {adaptation}"
+                lines.append(f"- **ORB guidance, {g} ({posenets[g]}) against {b}**, {where}: {unit} "
+                             f"{sa.text(3)} against {sb.text(3)} ({_n_text(sa.n, seeds, routes)}); "
+                             f"{g} is {how} ({d:+.3f}, spread {spread:.3f}).")
+    return lines
+
+
+def soa_claims(table: Table) -> list[str]:
+    """One line per run and SOA setting: its ATE over no adaptation's, paired by seed and route;
+    with a BatchNorm-only control, the share of SOA's gain (in log ATE) the statistics give."""
+    ates, steps = _ates(table), _steps(table)
+    lines = []
+    for run in dict.fromkeys(r for r, _ in ates):
+        none = ates.get((run, "none"))
+        if not none:
+            continue
+        ratios: dict[str, dict[tuple, float]] = {}
+        for (r, adaptation), vals in ates.items():
+            if r != run or adaptation == "none":
+                continue
+            ratios[adaptation] = {k: v / none[k] for k, v in vals.items() if k in none and none[k] > 0}
+        controls = [a for a in ratios if steps.get(a) == 0]
+        for adaptation, rs in ratios.items():
+            s = _spread(list(rs.values()))
+            if s is None:
+                continue
+            seeds, routes = len({k[0] for k in rs}), len({k[1] for k in rs})
+            kind = "the BatchNorm-only control" if steps.get(adaptation) == 0 else "SOA"
+            if s.n == 1:
+                how = "one value: no spread to compare with"
+            elif abs(1 - s.mean) > s.std:
+                how = ("lowers" if s.mean < 1 else "raises") + " the ATE by more than the spread"
+            else:
+                how = "within the spread of no change"
+            line = (f"- **{kind}, {run}+{adaptation} against {run}** (paired by seed and route): ATE ratio "
+                    f"{s.text(3)} ({_n_text(s.n, seeds, routes)}): {how}.")
+            if steps.get(adaptation) and controls:
+                c = controls[0]
+                logs_soa = [math.log(v) for v in rs.values()]
+                logs_bn = [math.log(ratios[c][k]) for k in rs if k in ratios[c]]
+                gain = math.fsum(logs_soa) / len(logs_soa)
+                if gain < 0 and logs_bn:
+                    share = (math.fsum(logs_bn) / len(logs_bn)) / gain
+                    line += (f" The BatchNorm statistics alone ({c}) give {share:.0%} of this gain in log ATE; "
+                             f"the gradient steps give the rest.")
+            lines.append(line)
+    return lines
+
+
+def claims_section(table: Table) -> list[str]:
+    """The section "The paper's claims" of a table's Markdown (empty if the table holds none)."""
+    guess = any(r.get("kind") == "constant_velocity" for r in table.rows)
+    unit = "ATE / the guess's ATE" if guess else "ATE (m)"
+    lines = orb_claims(table, unit) + soa_claims(table)
+    if not lines:
+        return []
+    return ["## The paper's claims, as this table measures them", "",
+            "ORB guidance compares different trainings (unpaired: each side over its seeds and routes, "
+            + ("as a fraction of the constant-velocity guess on the same route" if guess else "in metres")
+            + "); SOA compares one model with and without adaptation (paired: same seed, same route). "
+            "A difference counts only where it exceeds the spread (the larger standard deviation; for a "
+            "ratio, its distance from 1 against its own standard deviation).", "", *lines, ""]

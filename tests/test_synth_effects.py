@@ -1,0 +1,177 @@
+"""The synthetic world's effects (exposure, sensor noise, suspension): each exactly known to the
+ground truth, each off at 0 with the render bit for bit unchanged."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from reference_geometry import photometric_check, relative_pose
+from orbsfm.io import kitti_odometry, kitti_raw
+from orbsfm.io.images import read_depth_png, read_rgb
+from orbsfm.synth import layouts
+from orbsfm.synth.effects import Effects, apply_photometric, body_motion, body_transforms, exposure_gains
+
+SIZE = (414, 125)  # a third of KITTI's: the proof stays exact, the render 9x cheaper
+FRAMES = 4
+
+
+@pytest.fixture(scope="module")
+def shaken(tmp_path_factory):
+    """Odometry 00 rendered twice from one route: clean, and with a strong suspension."""
+    root = tmp_path_factory.mktemp("effects")
+    body = Effects(suspension=3.0, heave=0.08, bump_every_m=2.0)
+    out = {}
+    for name, eff in (("clean", Effects()), ("shaken", body)):
+        layouts.write_kitti_odometry(root / name, "00", layouts.make_drive(12, FRAMES, effects=eff), SIZE)
+        out[name] = kitti_odometry.read_sequence(root / name, "00", camera=2)
+    return root, out, body
+
+
+def test_effects_off_change_nothing():
+    a, b = layouts.make_drive(12, 3), layouts.make_drive(12, 3, effects=Effects())
+    assert np.array_equal(a.vehicle_to_world, b.vehicle_to_world) and b.gains is None
+    rgb = np.arange(2 * 3 * 3, dtype=np.uint8).reshape(2, 3, 3)
+    assert apply_photometric(rgb, Effects(), 1, 0, 1.0) is rgb
+
+
+def test_exposure_is_a_known_gain_per_frame():
+    eff = Effects(exposure=0.1)
+    g = exposure_gains(eff, 5, 4000)
+    assert np.array_equal(g, exposure_gains(eff, 5, 4000)) and not np.array_equal(g, exposure_gains(eff, 6, 4000))
+    logs = np.log(g)
+    assert abs(logs.std() - 0.1) < 0.02  # a long walk's spread is its amplitude
+    assert np.corrcoef(logs[:-1], logs[1:])[0, 1] > 0.85  # smooth: exp(-0.1) = 0.905 frame to frame
+    rgb = np.full((8, 8, 3), 100, np.uint8)
+    assert (apply_photometric(rgb, eff, 5, 0, 1.2) == 120).all()  # no noise: exactly the gain, rounded
+
+
+def test_sensor_noise_has_its_standard_deviation_and_is_seeded_by_frame_and_camera():
+    eff = Effects(noise=3.0)
+    rgb = np.full((200, 200, 3), 128, np.uint8)
+    a = apply_photometric(rgb, eff, 5, 0, 1.0).astype(float) - 128
+    assert abs(a.std() - 3.0) < 0.05 and abs(a.mean()) < 0.05
+    assert np.array_equal(apply_photometric(rgb, eff, 5, 0, 1.0), apply_photometric(rgb, eff, 5, 0, 1.0))
+    assert not np.array_equal(apply_photometric(rgb, eff, 5, 1, 1.0), apply_photometric(rgb, eff, 5, 0, 1.0))
+    assert not np.array_equal(apply_photometric(rgb, eff, 5, 0, 1.0, camera=3), apply_photometric(rgb, eff, 5, 0, 1.0))
+
+
+def test_body_motion_is_still_when_the_car_stands_and_signs_follow_the_frames():
+    eff = Effects(suspension=2.0, heave=0.05)
+    pos = np.zeros((6, 2))
+    pos[3:, 1] = np.arange(3) * 1.0 + 1.0
+    pos[:3, 1] = [0.0, 0.5, 1.0]
+    pos[3] = pos[2]  # frames 2 and 3 at the same place: the body does not move between them
+    m = body_motion(eff, 7, pos)
+    assert np.array_equal(m[2], m[3]) and np.abs(m).max() > 0
+    assert np.abs(m[:, :2]).max() < np.radians(2.0) * 1.5 and np.abs(m[:, 2]).max() < 0.05 * 1.5
+    T = body_transforms(np.array([[np.radians(10), 0.0, 0.0], [0.0, np.radians(10), 0.0], [0.0, 0.0, 0.1]]))
+    assert T[0, 1, 2] > 0  # pitch: the forward axis tips down (+y)
+    assert T[1, 1, 0] > 0  # roll: the right axis tips down
+    assert T[2, 1, 3] == pytest.approx(-0.1)  # heave: up is -y
+
+
+def test_a_shaken_route_has_six_degrees_of_freedom_and_the_warp_proof_holds(shaken):
+    root, seqs, body = shaken
+    clean, shook = seqs["clean"].poses, seqs["shaken"].poses
+    # the same route on the ground, a body that pitches, rolls and heaves over it
+    assert np.abs(clean[:, 1, 3]).max() < 1e-9  # flat road, no heave: camera height constant
+    assert np.abs(shook[:, 1, 3] - shook[0, 1, 3]).max() > 0.005
+    up = shook[:, :3, 1]  # the camera's down axis in the first camera's frame
+    assert np.degrees(np.arccos(np.clip(up[:, 1], -1, 1))).max() > 0.3
+    for t in range(FRAMES - 1):
+        a, b = read_rgb(seqs["shaken"].frames[t]), read_rgb(seqs["shaken"].frames[t + 1])
+        d = root / "shaken" / "sequences" / "00" / "depth_2"
+        da, db = read_depth_png(d / f"{t:06d}.png", 256.0), read_depth_png(d / f"{t + 1:06d}.png", 256.0)
+        err, used = photometric_check(a, da, b, db, relative_pose(shook[t], shook[t + 1]), seqs["shaken"].K)
+        assert used > 0.3 and err < 0.03, (t, err)
+        # and the clean route's pose would not do: the proof can tell the shake
+        bad, _ = photometric_check(a, da, b, db, relative_pose(clean[t], clean[t + 1]), seqs["shaken"].K)
+        assert bad > err
+
+
+def test_oxts_packets_carry_the_pitch_and_roll(tmp_path):
+    eff = Effects(suspension=2.0, heave=0.05, bump_every_m=2.0)
+    drive = layouts.make_drive(11, 6, effects=eff)
+    packets = layouts.oxts_packets(drive)
+    assert np.abs(packets[:, 3]).max() > 1e-3 and np.abs(packets[:, 4]).max() > 1e-3  # roll, pitch
+    assert np.abs(layouts.oxts_packets(layouts.make_drive(11, 6))[:, 3:5]).max() < 1e-9
+    # and pykitti reads the drive's IMU trajectory back, shake included
+    import pykitti
+
+    layouts.write_kitti_raw_calib(tmp_path / "2011_09_26", SIZE)
+    layouts.write_kitti_raw_drive(tmp_path / "2011_09_26" / "2011_09_26_drive_0001_sync", drive, SIZE, cameras=(2,))
+    data = pykitti.raw(str(tmp_path), "2011_09_26", "0001")
+    T_imu = layouts.imu_poses_world(drive)
+    ours = np.stack([np.linalg.inv(T_imu[0]) @ T for T in T_imu])
+    theirs = np.stack([np.linalg.inv(data.oxts[0].T_w_imu) @ o.T_w_imu for o in data.oxts])
+    assert np.abs(ours - theirs).max() < 1e-6
+    assert kitti_raw.read_drive(tmp_path, "2011_09_26_drive_0001", "02").poses.shape == (6, 4, 4)
+
+
+def test_the_effects_knobs_are_checked():
+    from orbsfm.errors import InvalidValueError
+
+    with pytest.raises(InvalidValueError, match="noise must be >= 0"):
+        Effects(noise=-1)
+    with pytest.raises(InvalidValueError, match=r"unknown key\(s\) \['blur'\]"):
+        Effects.from_mapping({"blur": 1})
+
+
+# ---- traffic
+@pytest.fixture(scope="module")
+def busy(tmp_path_factory):
+    """Odometry 00 with four vehicles that drive, and its dynamic masks."""
+    root = tmp_path_factory.mktemp("traffic")
+    drive = layouts.make_drive(12, 8, effects=Effects(traffic=4))
+    layouts.write_kitti_odometry(root, "00", drive, SIZE)
+    return root, drive, kitti_odometry.read_sequence(root, "00", camera=2)
+
+
+def test_traffic_moves_boxes_in_straight_lines_and_never_touches_the_ego(busy):
+    _, drive, _ = busy
+    tr = drive.traffic
+    assert len(tr.indices) == 4 and set(tr.kinds) <= {"oncoming", "crossing", "leaving", "lead"}
+    for i, t in enumerate(drive.times):
+        w = drive.world_at(i)
+        moved = w.boxes[tr.indices] - tr.start_boxes
+        d = tr.velocity * np.maximum(t - tr.start, 0)[:, None]
+        assert np.allclose(moved[:, [0, 2, 3, 5]], np.concatenate([d, d], axis=1)) and np.all(moved[:, [1, 4]] == 0)
+        assert np.allclose(w.tex_offset[tr.indices], tr.start_offsets - d)  # the paint moves with the car
+        cam = drive.vehicle_to_world[i][:3, 3]  # the ego's reference point, on the ground
+        assert not w.points_in_boxes(np.array([[cam[0], -0.5, cam[2]]]), margin=0.9)[0]
+    static = np.setdiff1d(np.arange(len(drive.world.boxes)), tr.indices)
+    assert np.array_equal(drive.world_at(5).boxes[static], drive.world.boxes[static])
+
+
+def test_the_dynamic_mask_is_where_a_mover_is_nearest_and_the_warp_proof_holds_outside_it(busy):
+    root, drive, seq = busy
+    masks = [read_rgb(root / "sequences" / "00" / "dynamic_2" / f"{i:06d}.png") for i in range(len(seq.frames))]
+    masks = [m[..., 0] > 127 for m in masks]
+    assert sum(m.sum() for m in masks) > 200, "no mover in view"
+    worst_static, worst_all = 0.0, 0.0
+    for t in range(len(seq.frames) - 1):
+        a, b = read_rgb(seq.frames[t]), read_rgb(seq.frames[t + 1])
+        d = root / "sequences" / "00" / "depth_2"
+        da, db = read_depth_png(d / f"{t:06d}.png", 256.0), read_depth_png(d / f"{t + 1:06d}.png", 256.0)
+        T = relative_pose(seq.poses[t], seq.poses[t + 1])
+        moving = masks[t] | masks[t + 1]
+        err, _ = photometric_check(a, np.where(moving, np.inf, da), b, db, T, seq.K)
+        worst_static = max(worst_static, err)
+        if moving.sum() > 50:  # the movers themselves break the static-world warp
+            on, _ = photometric_check(a, np.where(moving, da, np.inf), b, db, T, seq.K)
+            worst_all = max(worst_all, on)
+    assert worst_static < 0.02, worst_static
+    assert worst_all > 2 * worst_static, (worst_all, worst_static)
+
+
+def test_every_layout_writes_the_dynamic_mask_and_none_without_traffic(tmp_path):
+    drive = layouts.make_drive(13, 3, stops=False, effects=Effects(traffic=2))
+    layouts.write_vkitti2_scene(tmp_path / "Scene01", drive, ["clone", "fog"], SIZE)
+    for cond in ("clone", "fog"):
+        files = sorted((tmp_path / "Scene01" / cond / "frames" / "dynamic" / "Camera_0").iterdir())
+        assert [f.name for f in files] == [f"dynamic_{i:05d}.png" for i in range(3)]
+    layouts.write_kitti_raw_drive(tmp_path / "raw_sync", drive, SIZE, cameras=(2,))
+    assert len(list((tmp_path / "raw_sync" / "dynamic" / "image_02").iterdir())) == 3
+    layouts.write_kitti_odometry(tmp_path / "odo", "00", layouts.make_drive(13, 3), SIZE)
+    assert not (tmp_path / "odo" / "sequences" / "00" / "dynamic_2").exists()
