@@ -83,7 +83,10 @@ def build_stores(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence
     from orbsfm.synth import layouts
     from orbsfm.synth.rig import derived_seed
 
+    from orbsfm.synth.effects import Effects
+
     syn, raw = config["synthetic"], config["datasets"]["kitti_raw"]
+    effects = Effects.from_mapping(syn.get("effects"))
     native = tuple(syn["native_size"])
     size = (config["prepare"]["width"], config["prepare"]["height"])
     orb = OrbParams.from_mapping(config["orb"])
@@ -106,7 +109,7 @@ def build_stores(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence
         cams = [int(c) for c in raw["cameras"]]
         layouts.write_kitti_raw_drive(raw_root / date / f"{drive}_sync",
                                       layouts.make_drive(derived_seed(syn["seed"], "kitti_raw", drive),
-                                                         syn["kitti_raw"]["frames"]), native, cams)
+                                                         syn["kitti_raw"]["frames"], effects=effects), native, cams)
         for cam in raw["cameras"]:
             src = kitti_raw.read_drive(raw_root, drive, cam)
             p, o = prep(src, f"{drive}_{cam}", moving_frames(src.speed, src.timestamps, raw["min_speed_mps"]))
@@ -115,7 +118,7 @@ def build_stores(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence
     routes = []
     for i, seed in enumerate(held_out_seeds):
         seq = f"{i:02d}"
-        drive = layouts.make_drive(seed, route_frames or syn["kitti_odometry"]["frames"])
+        drive = layouts.make_drive(seed, route_frames or syn["kitti_odometry"]["frames"], effects=effects)
         layouts.write_kitti_odometry(root / "kitti_odometry", seq, drive, native)
         routes.append((f"seed{seed}",) + prep(kitti_odometry.read_sequence(root / "kitti_odometry", seq, 2),
                                               f"route_{seed}"))
