@@ -49,11 +49,11 @@ all: $(STAMP)
 	$(BIN)/snakemake --cores $(CORES)
 	$(BIN)/snakemake --report results/report.html
 
-# Two workers, one test file each at a time: the end-to-end workflow file runs on
-# one while the unit tests share the other. The SLURM test starts a one-node
+# Two workers, one test file each at a time, the longest files first (tests/conftest.py):
+# the two learning runs and the end-to-end workflow start at once, the unit tests fill in. The SLURM test starts a one-node
 # cluster (tests/cluster/slurm_up.sh; root, apt-get) and runs the runner venv.
 test: $(STAMP) $(SLURM_STAMP)
-	$(BIN)/python -m pytest -q -n 2 --dist loadfile
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
 
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not workflow and not learning"

@@ -70,3 +70,40 @@ def make_stores(trees: dict[str, Path], root: Path, size: tuple[int, int], orb_p
         prep.append(p)
         orb.append(o)
     return prep, orb
+
+
+@pytest.fixture(scope="session")
+def learning_stores(tmp_path_factory):
+    """The learning tests' stores (the default's training drives and three unseen routes), rendered
+    once for the whole session: the pytest-xdist workers share them through a file lock, so the
+    learning files run on both workers and only the first renders (about 2 minutes)."""
+    import json
+
+    import yaml
+    from filelock import FileLock
+
+    from orbsfm.tools.learning import Stores, build_stores
+
+    shared = tmp_path_factory.getbasetemp().parent  # common to every worker of this session
+    root, done = shared / "learning_stores", shared / "learning_stores.json"
+    with FileLock(str(shared / "learning_stores.lock")):
+        if not done.exists():
+            config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+            stores = build_stores(root, config, base_dir=REPO)
+            done.write_text(json.dumps({"train": [str(p) for p in stores.train],
+                                        "train_orb": [str(p) for p in stores.train_orb],
+                                        "routes": [[n, str(p), str(o)] for n, p, o in stores.routes]}))
+    d = json.loads(done.read_text())
+    return Stores([Path(p) for p in d["train"]], [Path(p) for p in d["train_orb"]],
+                  [(n, Path(p), Path(o)) for n, p, o in d["routes"]])
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """The longest files first, so that pytest-xdist's loadfile (with --no-loadscope-reorder, as
+    `make test` runs it) hands them out at the start, two to each worker: attention's learning run
+    (which renders the learning stores) and the end-to-end workflow, then the baseline's learning
+    run (the stores ready by then) and SOA; then the rest in order."""
+    first = ("test_learning_attention.py", "test_workflow.py", "test_learning_baseline.py", "test_adapt.py")
+    rank = {name: i for i, name in enumerate(first)}
+    items.sort(key=lambda item: rank.get(Path(str(item.fspath)).name, len(first)))
+

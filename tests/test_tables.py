@@ -281,7 +281,7 @@ def test_the_claims_state_each_comparison_with_its_spread_in_plain_words(tmp_pat
     md = to_markdown(build_table(_seeded_spec(tmp_path)), None, synthetic=True)
     claims = md.split("## The paper's claims, as this table measures them")[1]
     # ATE / guess: attention 0.2, 0.3, 0.2, 0.3 (0.25 ± 0.058), baseline 0.5, 0.6, 0.5, 0.7 (0.575 ± 0.096)
-    assert ("**ORB guidance, attention (attention) against baseline**, without adaptation: ATE / the guess's ATE "
+    assert ("**ORB guidance, attention against baseline**, without adaptation: ATE / the guess's ATE "
             "0.250 ± 0.058 against 0.575 ± 0.096 (n = 4: 2 seeds x 2 routes); attention is lower by more than "
             "the spread (-0.325, spread 0.096).") in claims
     # paired ratios: SOA 0.5 everywhere, the control 0.8: log 0.8 / log 0.5 = 32 % of the gain

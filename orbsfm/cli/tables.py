@@ -14,11 +14,11 @@ from orbsfm.errors import InputError, InvalidValueError
 from orbsfm.io.atomic import write_texts
 from orbsfm.tables.build import build_table, to_markdown
 from orbsfm.tables.provenance import audit, provenance_path, trace
-from orbsfm.tables.spec import table_specs
+from orbsfm.tables.spec import TABLE_CONFIG_KEYS, table_specs
 
 
 def _table_config(values) -> dict:
-    keys = ("tables", "adaptation", "evaluation", "synthetic", "trained", "datasets")
+    keys = TABLE_CONFIG_KEYS
     if not isinstance(values, dict) or set(values) != set(keys):
         raise InvalidValueError(f"--config must be orbsfm.tables.spec.table_config()'s mapping, keys {list(keys)}")
     return values

@@ -79,14 +79,17 @@ def orb_claims(table: Table, unit: str) -> list[str]:
                 routes = len({c for _, c in A})
                 d = sa.mean - sb.mean
                 spread = max(sa.std, sb.std)
-                how = ("lower" if d < 0 else "higher") + (" by more than the spread" if abs(d) > spread
-                                                          else ", within the spread: not separated")
+                word = "lower" if d < 0 else "higher"
                 if sa.n == 1 or sb.n == 1:
-                    how = ("lower" if d < 0 else "higher") + " (one value each: no spread to compare with)"
+                    how = f"{word} by {abs(d):.3f}, one value each: no spread to compare with"
+                elif abs(d) > spread:
+                    how = f"{word} by more than the spread ({d:+.3f}, spread {spread:.3f})"
+                else:
+                    how = f"{word}, within the spread: not separated ({d:+.3f}, spread {spread:.3f})"
                 where = "without adaptation" if adaptation == "none" else f"both under {adaptation}"
-                lines.append(f"- **ORB guidance, {g} ({posenets[g]}) against {b}**, {where}: {unit} "
-                             f"{sa.text(3)} against {sb.text(3)} ({_n_text(sa.n, seeds, routes)}); "
-                             f"{g} is {how} ({d:+.3f}, spread {spread:.3f}).")
+                name = g if posenets[g] == g else f"{g} ({posenets[g]})"
+                lines.append(f"- **ORB guidance, {name} against {b}**, {where}: {unit} "
+                             f"{sa.text(3)} against {sb.text(3)} ({_n_text(sa.n, seeds, routes)}); {g} is {how}.")
     return lines
 
 

@@ -57,6 +57,9 @@ LAYOUTS = {
 TABLES = tuple(LAYOUTS)
 
 
+TABLE_CONFIG_KEYS = ("tables", "adaptation", "evaluation", "synthetic", "trained", "seeds", "posenets", "datasets")
+
+
 def table_config(config: Mapping[str, Any]) -> dict[str, Any]:
     """The part of a workflow config the tables are made from (what ``orbsfm table --config`` takes)."""
     datasets = config.get("datasets", {})

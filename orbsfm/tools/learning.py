@@ -1,6 +1,6 @@
 """Does a training run learn? Train on the synthetic default's drives, score unseen routes.
 
-The learning test (``tests/test_learning.py``) and the learning-curve benchmark
+The learning tests (``tests/test_learning_*.py``) and the learning-curve benchmark
 (``benchmarks/learning_curve.py``) share this module, so both check the same
 thing: a run with the options of ``config/config.yaml``, trained from scratch
 on the default's KITTI-raw drives (rendered, prepared and ORB-cached as the

@@ -6,8 +6,10 @@ config does not use, each with a turn and a full stop): a lower ATE (7-DoF)
 than the constant-velocity guess, the direction of travel (mostly straight
 ahead: more than 0.6 of each step, where the degenerate solutions of short
 runs travel 0.03-0.4 of it sideways or upwards), and the turn, its sign and
-its size within 25 %. Marked ``learning`` (one core; about 2.3 + 3 minutes,
-beside the other tests on the second core): ``make test-fast`` skips it. Training on the CPU is
+its size within 25 %. One file a PoseNet (``test_learning_<posenet>.py``, marked
+``learning``: ``make test-fast`` skips them), so that pytest-xdist runs them on both
+workers; their stores are rendered once a session (``learning_stores`` in
+conftest.py). Training on the CPU is
 deterministic, so the numbers are those of ``benchmarks/learning_curve.py``
 and ``benchmarks/seed_spread.py`` at the same iteration and seed
 (docs/BENCHMARKS.md, "Learning in minutes").
@@ -18,33 +20,19 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import pytest
 import yaml
-
-pytestmark = pytest.mark.learning
 
 REPO = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(scope="module")
-def default_config():
-    return yaml.safe_load((REPO / "config" / "config.yaml").read_text())
-
-
-@pytest.fixture(scope="module")
-def stores(tmp_path_factory, default_config):
-    from orbsfm.tools.learning import build_stores
-
-    return build_stores(tmp_path_factory.mktemp("learning"), default_config, base_dir=REPO)
-
-
-@pytest.mark.parametrize("posenet", ["baseline", "attention"])
-def test_a_default_run_learns_direction_and_turn_on_unseen_routes(posenet, stores, default_config, tmp_path):
+def check_a_default_run_learns(posenet: str, stores, tmp_path: Path) -> None:
+    """Train ``posenet`` with the default's options from scratch; assert it learned on every unseen route."""
     import torch
 
     from orbsfm.tools.learning import learning_curve
     from orbsfm.train.options import RunOptions
 
+    default_config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
     torch.set_num_threads(1)  # the thread count is part of the float path: 1, as the benchmarks
     opt = RunOptions.from_mapping({**default_config["training"]["defaults"], "posenet": posenet,
                                    "checkpoint_every": 10**9})
