@@ -175,3 +175,30 @@ def test_every_layout_writes_the_dynamic_mask_and_none_without_traffic(tmp_path)
     assert len(list((tmp_path / "raw_sync" / "dynamic" / "image_02").iterdir())) == 3
     layouts.write_kitti_odometry(tmp_path / "odo", "00", layouts.make_drive(13, 3), SIZE)
     assert not (tmp_path / "odo" / "sequences" / "00" / "dynamic_2").exists()
+
+
+def test_prepare_keeps_the_dynamic_mask_resized_and_its_share_per_frame(busy, tmp_path):
+    from orbsfm.io.store import open_prepared
+    from orbsfm.prepare.stage import prepare_sequence
+
+    root, _, seq = busy
+    assert seq.dynamic_frames is not None and seq.sources["dynamic"].endswith("dynamic_2")
+    prepare_sequence(seq, tmp_path / "00.zarr", (138, 42), progress=False)
+    store = open_prepared(tmp_path / "00.zarr")
+    native = [read_rgb(p)[..., 0] > 127 for p in seq.dynamic_frames]
+    assert np.allclose(store.dynamic_fraction, [m.mean() for m in native])  # exact shares, per native frame
+    assert store.dynamic.shape == (len(native), 42, 138) and store.attrs["has_dynamic"]
+    # the 3x smaller mask covers about the same share (area-averaged, then > 0.5)
+    small = store.dynamic[:].reshape(len(native), -1).mean(axis=1)
+    assert np.allclose(small, store.dynamic_fraction, atol=0.01)
+
+
+def test_a_tree_without_masks_prepares_none(shaken, tmp_path):
+    from orbsfm.io.store import open_prepared
+    from orbsfm.prepare.stage import prepare_sequence
+
+    _, seqs, _ = shaken
+    assert seqs["clean"].dynamic_frames is None and "dynamic" not in seqs["clean"].sources
+    prepare_sequence(seqs["clean"], tmp_path / "00.zarr", (138, 42), progress=False)
+    store = open_prepared(tmp_path / "00.zarr")
+    assert store.dynamic is None and store.dynamic_fraction is None and not store.attrs["has_dynamic"]

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from orbsfm.errors import InputError
-from orbsfm.io.sequence import SequenceSource, read_matrix_lines, require_frames, require_min_frames
+from orbsfm.io.sequence import SequenceSource, mask_frames, read_matrix_lines, require_frames, require_min_frames
 
 
 def read_projection(calib_path: Path, camera: int) -> np.ndarray:
@@ -82,6 +82,9 @@ def read_sequence(root: str | Path, sequence: str, camera: int = 2) -> SequenceS
         T_camN_cam0[:3, 3] = np.linalg.solve(K, P[:, 3])
         poses = poses_cam0 @ np.linalg.inv(T_camN_cam0)
         sources["poses"] = str(pose_path)
+    dynamic = mask_frames(seq_dir / f"dynamic_{camera}", [f.name for f in frames])  # synthetic with traffic
+    if dynamic is not None:
+        sources["dynamic"] = str(seq_dir / f"dynamic_{camera}")
     return SequenceSource(
         dataset="kitti_odometry",
         name=sequence,
@@ -91,5 +94,6 @@ def read_sequence(root: str | Path, sequence: str, camera: int = 2) -> SequenceS
         K=K,
         size=(0, 0),
         poses=poses,
+        dynamic_frames=dynamic,
         sources=sources,
     )

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from orbsfm.errors import InputError, InvalidValueError
-from orbsfm.io.sequence import SequenceSource, require_frames, require_min_frames
+from orbsfm.io.sequence import SequenceSource, mask_frames, require_frames, require_min_frames
 
 OXTS_FIELDS = 30
 DRIVE_RE = re.compile(r"^(\d{4}_\d{2}_\d{2})_drive_(\d{4})(?:_sync)?$")
@@ -148,6 +148,8 @@ def read_drive(root: str | Path, drive: str, camera: str) -> SequenceSource:
     poses = T_w_imu @ np.linalg.inv(T_cam_imu)
 
     K = np.asarray(calib[f"P_rect_{cam_key}"]).reshape(3, 4)[:, :3]
+    mask_dir = drive_dir / "dynamic" / f"image_{cam_key}"  # synthetic with traffic
+    dynamic = mask_frames(mask_dir, [f.name for f in frames])
     size = (int(s_rect[0]), int(s_rect[1])) if s_rect is not None and s_rect.size == 2 else (0, 0)
     return SequenceSource(
         dataset="kitti_raw",
@@ -159,7 +161,8 @@ def read_drive(root: str | Path, drive: str, camera: str) -> SequenceSource:
         size=size,
         poses=poses,
         speed=np.linalg.norm(packets[:, 8:11], axis=1),
-        sources={
+        dynamic_frames=dynamic,
+        sources={**({"dynamic": str(mask_dir)} if dynamic is not None else {}),
             "images": str(image_dir),
             "calib_cam_to_cam": str(date_dir / "calib_cam_to_cam.txt"),
             "calib_velo_to_cam": str(date_dir / "calib_velo_to_cam.txt"),

@@ -28,6 +28,8 @@ class SequenceSource:
         poses: (N, 4, 4) camera-to-world of this camera, or None.
         speed: (N,) m/s from the vehicle's own sensor (KITTI-raw OXTS), or None.
         depth_frames: N depth paths when the dataset ships depth, else None.
+        dynamic_frames: N dynamic-mask paths (uint8 PNG, > 127 on moving objects) when
+            the tree has them (the synthetic world with traffic), else None.
         sources: named input files, recorded in the store's provenance.
     """
 
@@ -41,12 +43,14 @@ class SequenceSource:
     poses: np.ndarray | None = None
     speed: np.ndarray | None = None
     depth_frames: list[Path] | None = None
+    dynamic_frames: list[Path] | None = None
     sources: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         n = len(self.frames)
         for label, arr in (("frame_ids", self.frame_ids), ("timestamps", self.timestamps),
-                           ("poses", self.poses), ("speed", self.speed), ("depth_frames", self.depth_frames)):
+                           ("poses", self.poses), ("speed", self.speed), ("depth_frames", self.depth_frames),
+                           ("dynamic_frames", self.dynamic_frames)):
             if arr is not None and len(arr) != n:
                 raise InvalidValueError(f"{self.name}: {label} has {len(arr)} entries for {n} frames")
 
@@ -83,3 +87,16 @@ def require_frames(folder: Path, names: list[str], listed_in: Path) -> list[Path
         if not p.is_file():
             raise InputError(p, f"image is missing ({listed_in.name} lists {len(names)} frames)")
     return paths
+
+
+def mask_frames(folder: Path, names: list[str]) -> list[Path] | None:
+    """The dynamic masks ``names`` in ``folder`` if the folder exists (the first missing one is an
+    error), else None: a tree without masks has no moving objects marked."""
+    if not folder.is_dir():
+        return None
+    paths = [folder / n for n in names]
+    missing = [p for p in paths if not p.is_file()]
+    if missing:
+        raise InputError(missing[0], f"dynamic mask missing ({len(missing)} of {len(paths)} in {folder})")
+    return paths
+

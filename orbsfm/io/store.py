@@ -70,7 +70,10 @@ class PreparedWriter:
             self._buf = []
 
     def finish(self, *, K: np.ndarray, frame_ids: np.ndarray, timestamps: np.ndarray,
-               poses: np.ndarray | None, attrs: dict[str, Any]) -> None:
+               poses: np.ndarray | None, attrs: dict[str, Any], dynamic: np.ndarray | None = None,
+               dynamic_fraction: np.ndarray | None = None) -> None:
+        """``dynamic``: (N, H, W) uint8 0/1 mask of moving objects at the stored size, and
+        ``dynamic_fraction``: (N,) the share of native pixels they cover (synthetic traffic)."""
         self._flush()
         if self._next != self.n:
             raise IncompleteWriteError(f"{self.path}: wrote {self._next} of {self.n} frames")
@@ -80,6 +83,10 @@ class PreparedWriter:
         g.create_array("timestamps", data=np.asarray(timestamps, dtype=np.float64))
         if poses is not None:
             g.create_array("poses", data=np.asarray(poses, dtype=np.float64), chunks=(len(poses), 4, 4))
+        if dynamic is not None:
+            h, w = dynamic.shape[1:]
+            g.create_array("dynamic", data=np.asarray(dynamic, dtype=np.uint8), chunks=(1, h, w))
+            g.create_array("dynamic_fraction", data=np.asarray(dynamic_fraction, dtype=np.float64))
         g.attrs.update({**attrs, "format_version": FORMAT_VERSION})
         g.attrs["complete"] = True  # written last: a store without it is never read
 
@@ -95,6 +102,8 @@ class PreparedSequence:
     timestamps: np.ndarray
     poses: np.ndarray | None
     attrs: dict[str, Any]
+    dynamic: Any = None  # (N, H, W) uint8 lazy zarr array, 1 on moving objects; None: none marked
+    dynamic_fraction: np.ndarray | None = None  # (N,) share of each native frame moving objects cover
     _files: Any = field(default=False, init=False, repr=False, compare=False)  # False: not looked at yet
 
     def __len__(self) -> int:
@@ -193,4 +202,6 @@ def open_prepared(path: str | Path) -> PreparedSequence:
         timestamps=g["timestamps"][:],
         poses=g["poses"][:] if "poses" in g else None,
         attrs=attrs,
+        dynamic=g["dynamic"] if "dynamic" in g else None,
+        dynamic_fraction=g["dynamic_fraction"][:] if "dynamic_fraction" in g else None,
     )

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from orbsfm.errors import InputError
-from orbsfm.io.sequence import SequenceSource, require_min_frames
+from orbsfm.io.sequence import SequenceSource, mask_frames, require_min_frames
 
 FPS = 10.0  # vKITTI2 ships no timestamps; its scenes replay KITTI tracking at 10 Hz
 DEPTH_SCALE = 100.0  # depth PNGs are uint16 centimetres
@@ -66,6 +66,8 @@ def read_scene(root: str | Path, scene: str, condition: str, camera: int = 0) ->
 
     depth_dir = cond_dir / "frames" / "depth" / f"Camera_{camera}"
     depth_frames = [depth_dir / f"depth_{i:05d}.png" for i in ids] if depth_dir.is_dir() else None
+    mask_dir = cond_dir / "frames" / "dynamic" / f"Camera_{camera}"  # synthetic with traffic
+    dynamic = mask_frames(mask_dir, [f"dynamic_{i:05d}.png" for i in ids])
     return SequenceSource(
         dataset="vkitti2",
         name=f"Scene{scene}_{condition}",
@@ -76,6 +78,8 @@ def read_scene(root: str | Path, scene: str, condition: str, camera: int = 0) ->
         size=(0, 0),
         poses=poses,
         depth_frames=depth_frames,
+        dynamic_frames=dynamic,
         sources={"images": str(image_dir), "intrinsic": str(cond_dir / "intrinsic.txt"),
-                 "extrinsic": str(cond_dir / "extrinsic.txt")},
+                 "extrinsic": str(cond_dir / "extrinsic.txt"),
+                 **({"dynamic": str(mask_dir)} if dynamic is not None else {})},
     )

@@ -40,6 +40,16 @@ class PrepareResult:
     size: tuple[int, int]
 
 
+def _read_mask(path: Path) -> np.ndarray:
+    """(H, W) bool: a dynamic-mask PNG's pixels above 127."""
+    import cv2
+
+    m = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    if m is None:
+        raise InputError(path, "not a readable mask image")
+    return m > 127
+
+
 def prepare_sequence(
     source: SequenceSource,
     out: str | Path,
@@ -84,7 +94,13 @@ def prepare_sequence(
                disable=not progress, mininterval=1.0)
     with atomic_directory(out, record) as tmp:
         writer = PreparedWriter(tmp, len(keep), size, compression=compression)
+        masks, fractions = [], []
         for i in keep:
+            if source.dynamic_frames is not None:
+                m = _read_mask(source.dynamic_frames[int(i)])
+                fractions.append(float(m.mean()))
+                small = cv2.resize(m.astype(np.float32), size, interpolation=cv2.INTER_AREA) if m.shape[::-1] != size else m
+                masks.append(small > 0.5)
             path = source.frames[int(i)]
             rgb = read_rgb(path)
             h, w = rgb.shape[:2]
@@ -105,6 +121,8 @@ def prepare_sequence(
             frame_ids=np.array([int(source.frame_ids[i]) for i in keep]),
             timestamps=source.timestamps[keep],
             poses=None if source.poses is None else source.poses[keep],
+            dynamic=np.stack(masks) if masks else None,
+            dynamic_fraction=np.array(fractions) if masks else None,
             attrs={
                 "dataset": source.dataset,
                 "sequence": source.name,
@@ -114,6 +132,7 @@ def prepare_sequence(
                 "frames_total": n_total,
                 "frames_kept": int(len(keep)),
                 "has_poses": source.poses is not None,
+                "has_dynamic": bool(masks),
                 "provenance": provenance("prepare", parameters, source.sources),
             },
         )
