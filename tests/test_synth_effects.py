@@ -202,3 +202,36 @@ def test_a_tree_without_masks_prepares_none(shaken, tmp_path):
     prepare_sequence(seqs["clean"], tmp_path / "00.zarr", (138, 42), progress=False)
     store = open_prepared(tmp_path / "00.zarr")
     assert store.dynamic is None and store.dynamic_fraction is None and not store.attrs["has_dynamic"]
+
+
+def test_a_moving_sun_relights_the_walls_by_their_orientation_and_leaves_the_road():
+    from orbsfm.synth import rig
+    from orbsfm.synth.render import GROUND, NEG_X, POS_X, POS_Z, NEG_Z, face_factors, render, shade
+
+    assert np.array_equal(face_factors("clone", 0.0), face_factors("clone"))
+    f = face_factors("clone", 40.0)
+    assert np.allclose(f[GROUND], face_factors("clone")[GROUND])  # the ground faces up: only the elevation counts
+    assert not np.allclose(f[[POS_X, NEG_X, POS_Z, NEG_Z]], face_factors("clone")[[POS_X, NEG_X, POS_Z, NEG_Z]])
+    drive = layouts.make_drive(12, 11, effects=Effects(sun_drift=4.0))
+    assert drive.sun_shift(10) == pytest.approx(4.0)  # 1 s at 4 degrees a second
+    T = layouts.camera_poses_odometry(drive)[10]
+    r = render(drive.world, rig.intrinsics(SIZE), T, *SIZE)
+    moved, still = shade(r, "clone", drive.sun_shift(10)), shade(r, "clone")
+    road = r.normal_class == GROUND
+    walls = np.isin(r.normal_class, (POS_X, NEG_X, POS_Z, NEG_Z))
+    assert np.array_equal(moved[road], still[road]) and (moved[walls] != still[walls]).mean() > 0.5
+
+
+def test_low_texture_paints_a_share_of_the_walls_plain():
+    from orbsfm.synth.city import make_world
+    from orbsfm.synth.effects import plain_walls
+    from orbsfm.synth.scene import KIND_BUILDING
+
+    w = make_world(3)
+    assert plain_walls(w, Effects(), 3) is w
+    half = plain_walls(w, Effects(low_texture=0.5), 3)
+    walls = w.kind == KIND_BUILDING
+    plain = half.side_tex == len(w.textures)
+    assert abs(plain[walls].mean() - 0.5) < 0.1 and not plain[~walls].any()
+    img = half.textures[-1].levels[0].astype(float)
+    assert img.std(axis=(0, 1)).max() < 0.03 * 255 and w.textures[1].levels[0].std() > 5 * img.std()

@@ -52,7 +52,7 @@ def _synth(sub: argparse._SubParsersAction) -> None:
         q.add_argument("--frames", type=int, required=True)
         q.add_argument("--size", type=size_arg, default=(1242, 375))
         q.add_argument("--effects", default="{}",
-                       help="JSON of synthetic.effects: exposure, noise, suspension, heave, bump_every_m (all 0: off)")
+                       help="JSON of synthetic.effects (orbsfm/synth/effects.py; every knob 0: off)")
     p.set_defaults(module="orbsfm.cli.synth")
 
 

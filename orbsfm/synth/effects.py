@@ -14,7 +14,11 @@ index, so the ground truth knows it exactly:
   sway and decaying bumps, driven by the distance travelled (a stopped car is
   still);
 - ``traffic``: other vehicles that drive (:mod:`orbsfm.synth.traffic`), their
-  pixels in a per-frame dynamic mask.
+  pixels in a per-frame dynamic mask;
+- ``sun_drift``: a sun whose azimuth turns (degrees a second): the light on each
+  wall changes between frames, by the wall's orientation, not one gain for all;
+- ``low_texture``: a share of the buildings' walls painted plain, with almost no
+  texture for the dense photometric loss to hold on to.
 
 The vehicle pose of the trajectory (what every layout's ground truth is written
 from) includes the suspension; the photometric effects touch the image only.
@@ -45,6 +49,9 @@ class Effects:
         heave: body heave amplitude, metres.
         bump_every_m: mean distance between road bumps, metres.
         traffic: vehicles that drive, per route (:mod:`orbsfm.synth.traffic`).
+        sun_drift: how fast the sun's azimuth turns, degrees a second: the light on each
+            wall orientation changes from frame to frame, each differently.
+        low_texture: the share of building walls painted a plain, almost uniform colour.
     """
 
     exposure: float = 0.0
@@ -53,11 +60,15 @@ class Effects:
     heave: float = 0.0
     bump_every_m: float = 15.0
     traffic: int = 0
+    sun_drift: float = 0.0
+    low_texture: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
             if getattr(self, f.name) < 0:
                 raise InvalidValueError(f"synthetic.effects.{f.name} must be >= 0, got {getattr(self, f.name)}")
+        if self.low_texture > 1:
+            raise InvalidValueError(f"synthetic.effects.low_texture is a share in [0, 1], got {self.low_texture}")
         if self.bump_every_m <= 0:
             raise InvalidValueError(f"synthetic.effects.bump_every_m must be > 0, got {self.bump_every_m}")
 
@@ -163,3 +174,23 @@ def body_transforms(motion: np.ndarray) -> np.ndarray:
         T[i, :3, :3] = Rz @ Rx
         T[i, 1, 3] = -h
     return T
+
+
+def plain_walls(world, effects: Effects, seed: int):
+    """``world`` with a share ``effects.low_texture`` of its buildings' walls (chosen by ``seed``)
+    painted one new, almost uniform texture (2 % noise); the world itself when off."""
+    from dataclasses import replace
+
+    from orbsfm.synth.scene import FACADE_TEXEL_M, KIND_BUILDING
+    from orbsfm.synth.textures import plain_texture
+
+    if effects.low_texture == 0:
+        return world
+    rng = _rng(seed, 4)
+    walls = np.flatnonzero(world.kind == KIND_BUILDING)
+    chosen = walls[rng.random(len(walls)) < effects.low_texture]
+    side = world.side_tex.copy()
+    side[chosen] = len(world.textures)
+    tex = plain_texture(rng, 128, FACADE_TEXEL_M * 8, (0.72, 0.70, 0.66), 0.02, 16)
+    return replace(world, side_tex=side, textures=(*world.textures, tex))
+

@@ -29,7 +29,8 @@ import numpy as np
 
 from orbsfm.io.atomic import atomic_directory, write_text
 from orbsfm.synth import rig
-from orbsfm.synth.effects import Effects, apply_photometric, body_motion, body_transforms, exposure_gains
+from orbsfm.synth.effects import (Effects, apply_photometric, body_motion, body_transforms, exposure_gains,
+                                  plain_walls)
 from orbsfm.synth.traffic import Traffic, dynamic_mask, make_traffic
 
 FPS = 10.0
@@ -98,6 +99,10 @@ class Drive:
         """The world as frame ``frame`` sees it (the movers where they are then)."""
         return self.world if self.traffic is None else self.traffic.world_at(self.world, float(self.times[frame]))
 
+    def sun_shift(self, frame: int) -> float:
+        """Degrees the sun's azimuth has turned by ``frame`` (``effects.sun_drift``)."""
+        return self.effects.sun_drift * float(self.times[frame])
+
     def dynamic(self, r) -> np.ndarray | None:
         """(H, W) uint8 dynamic mask of a render (255 on movers), None without traffic."""
         return None if self.traffic is None else dynamic_mask(r.box, self.traffic).astype(np.uint8) * 255
@@ -113,7 +118,7 @@ def make_drive(seed: int, frames: int, *, stops: bool = True, effects: Effects |
     from orbsfm.synth.routes import make_route
 
     effects = effects or Effects()
-    world = make_world(seed)
+    world = plain_walls(make_world(seed), effects, seed)
     traj = make_route(world, seed, frames, fps=FPS, stops=stops)
     T_wv = traj.vehicle_to_world()
     if effects.moves_body:
@@ -130,7 +135,7 @@ def _render(drive: Drive, T_wc: np.ndarray, size: tuple[int, int], frame: int, c
     from orbsfm.synth.render import render, shade
 
     r = render(drive.world_at(frame), rig.intrinsics(size), T_wc, size[0], size[1])
-    return r, drive.camera_view(shade(r, condition), frame, camera)
+    return r, drive.camera_view(shade(r, condition, drive.sun_shift(frame)), frame, camera)
 
 
 def _write_mask(path: Path, mask: np.ndarray | None) -> None:
@@ -372,7 +377,7 @@ def write_vkitti2_scene(scene_dir: Path, drive: Drive, conditions: Sequence[str]
             r = render(drive.world_at(i), K, T_w_cam0[i], size[0], size[1])
             mask = drive.dynamic(r)
             for cond, c in dirs.items():
-                rgb = drive.camera_view(shade(r, cond), i)
+                rgb = drive.camera_view(shade(r, cond, drive.sun_shift(i)), i)
                 _write_mask(c / "frames" / "dynamic" / "Camera_0" / f"dynamic_{i:05d}.png", mask)
                 cv2.imwrite(str(c / "frames" / "rgb" / "Camera_0" / f"rgb_{i:05d}.jpg"),
                             cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 95])

@@ -331,20 +331,21 @@ FOG_BETA = 0.03
 FOG_COLOUR = (0.78, 0.80, 0.82)
 
 
-def face_factors(condition: str = "clone") -> np.ndarray:
-    """(7, 3) float32 RGB lighting factor per normal class (row 0, sky, unused)."""
+def face_factors(condition: str = "clone", sun_shift_deg: float = 0.0) -> np.ndarray:
+    """(7, 3) float32 RGB lighting factor per normal class (row 0, sky, unused); the sun's
+    azimuth turned by ``sun_shift_deg`` (a sun that moves, :mod:`orbsfm.synth.effects`)."""
     name = "clone" if condition == "fog" else condition
     if name not in _LIGHT:
         raise InvalidValueError(f"unknown condition {condition!r}; expected one of {CONDITIONS}")
     (az, el), sun, amb, _, _ = _LIGHT[name]
-    lvec = _sun(az, el)
+    lvec = _sun(az + sun_shift_deg, el)
     lam = np.maximum(_CLASS_NORMALS @ lvec, 0.0)
     fac = np.asarray(amb)[None, :] + lam[:, None] * np.asarray(sun)[None, :]
     fac[0] = 1.0
     return fac.astype(np.float32)
 
 
-def shade(r: Render, condition: str = "clone") -> np.ndarray:
+def shade(r: Render, condition: str = "clone", sun_shift_deg: float = 0.0) -> np.ndarray:
     """Light a :class:`Render`: (H, W, 3) uint8 RGB (red first).
 
     Lambertian, one factor per face orientation (sun + ambient), so surfaces look
@@ -353,7 +354,7 @@ def shade(r: Render, condition: str = "clone") -> np.ndarray:
     """
     if condition not in CONDITIONS:
         raise InvalidValueError(f"unknown condition {condition!r}; expected one of {CONDITIONS}")
-    fac = face_factors(condition)
+    fac = face_factors(condition, sun_shift_deg)
     img = r.albedo * fac[r.normal_class]
     sky = r.normal_class == SKY
     if condition != "fog" and condition != "clone":

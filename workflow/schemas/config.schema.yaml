@@ -132,6 +132,8 @@ properties:
           heave: {type: number, minimum: 0, description: "body heave amplitude, metres"}
           bump_every_m: {type: number, exclusiveMinimum: 0, description: "mean distance between road bumps"}
           traffic: {type: integer, minimum: 0, description: "vehicles that drive per route, with a dynamic mask per frame"}
+          sun_drift: {type: number, minimum: 0, description: "the sun's azimuth turning, degrees a second"}
+          low_texture: {type: number, minimum: 0, maximum: 1, description: "share of building walls painted plain"}
       kitti_raw:
         type: object
         additionalProperties: false
