@@ -255,3 +255,20 @@ def test_missing_pose_file(tmp_path, capsys):
     write_pose_file(tmp_path / "gt.txt", straight(5))
     assert run_cli("--gt", str(tmp_path / "gt.txt"), "--pred", str(tmp_path / "nope.txt")) == 2
     assert "nope.txt: pose file not found" in capsys.readouterr().err
+
+
+def test_the_rpe_splits_between_flagged_pairs_and_the_others():
+    from orbsfm.evaluate.metrics import evaluate
+
+    gt = np.tile(np.eye(4), (10, 1, 1))
+    gt[:, 2, 3] = np.arange(10.0)  # 1 m a frame straight ahead
+    pred = gt.copy()
+    pred[5:, 0, 3] += 0.1  # the step from frame 4 to 5 goes 0.1 m sideways, every other step is exact
+    res = evaluate(gt, pred, align_mode="none", lengths=(5.0,))
+    flagged = np.zeros(10, bool)
+    flagged[[4, 7]] = True
+    split = res.rpe_split(flagged)
+    assert split["pairs"] == [2, 7]
+    assert split["rpe_trans_m"][0] == pytest.approx(0.05) and split["rpe_trans_m"][1] == pytest.approx(0.0, abs=1e-12)
+    assert res.rpe_trans_m == pytest.approx(0.1 / 9)
+    assert res.rpe_split(np.zeros(10, bool))["rpe_trans_m"] == [None, pytest.approx(0.1 / 9)]

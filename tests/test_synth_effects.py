@@ -235,3 +235,22 @@ def test_low_texture_paints_a_share_of_the_walls_plain():
     assert abs(plain[walls].mean() - 0.5) < 0.1 and not plain[~walls].any()
     img = half.textures[-1].levels[0].astype(float)
     assert img.std(axis=(0, 1)).max() < 0.03 * 255 and w.textures[1].levels[0].std() > 5 * img.std()
+
+
+def test_evaluate_splits_the_rpe_by_the_stores_moving_vehicle_frames(busy, tmp_path, capsys):
+    import json
+
+    from orbsfm.cli.main import main
+    from orbsfm.io.store import open_prepared
+    from orbsfm.prepare.stage import prepare_sequence
+
+    root, _, seq = busy
+    prepare_sequence(seq, tmp_path / "00.zarr", (138, 42), progress=False)
+    gt = root / "poses" / "00.txt"
+    assert main(["evaluate", "--gt", str(gt), "--pred", str(gt), "--lengths", "5", "--json",
+                 "--store", str(tmp_path / "00.zarr")]) == 0
+    split = json.loads(capsys.readouterr().out)["dynamic_split"]
+    share = open_prepared(tmp_path / "00.zarr").dynamic_fraction
+    flagged = int((share[:-1] >= split["share_threshold"]).sum())
+    assert split["pairs"] == [flagged, len(share) - 1 - flagged] and flagged > 0
+    assert all(v is None or v < 1e-9 for v in split["rpe_trans_m"])  # the truth against itself

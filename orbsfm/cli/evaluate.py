@@ -7,6 +7,8 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
+
 from orbsfm.cli.arguments import positive
 from orbsfm.errors import InputError
 from orbsfm.evaluate.metrics import evaluate
@@ -27,8 +29,14 @@ def run(args: argparse.Namespace) -> int:
                                     "(for a prediction of some frames only, write 13 columns, frame index first)")
     res = evaluate(gt.poses, pred.poses, pred.frames, args.align, args.precision, tuple(args.lengths))
     record = {"gt": str(gt.path), "pred": str(pred.path), **res.to_dict()}
+    inputs = [args.pred, args.gt]
+    if args.store:
+        split = _dynamic_split(res, args.store, len(gt))
+        if split is not None:
+            record["dynamic_split"] = split
+            inputs.append(args.store)
     record = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in record.items()}
-    made_from = Recording("orbsfm evaluate", [args.pred, args.gt])
+    made_from = Recording("orbsfm evaluate", inputs)
     if args.segments:
         write_text(Path(args.segments), res.per_segment.to_text(), made_from)
     if args.out:
@@ -38,6 +46,24 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(_table(record))
     return 0
+
+
+DYNAMIC_SHARE = 0.005  # a frame "with moving vehicles": at least 0.5 % of its pixels on them
+
+
+def _dynamic_split(res, store_path: str, n_gt: int) -> dict | None:
+    """The RPE of pairs starting at a frame with moving vehicles and of the others (None: the
+    store marks none); the store's frame ids are the ground truth's frame numbers."""
+    from orbsfm.io.store import open_prepared
+
+    store = open_prepared(store_path)
+    if store.dynamic_fraction is None:
+        return None
+    if int(store.frame_ids.max()) >= n_gt:
+        raise InputError(store_path, f"frame ids up to {int(store.frame_ids.max())}, the ground truth has {n_gt} poses")
+    flagged = np.zeros(n_gt, bool)
+    flagged[store.frame_ids] = store.dynamic_fraction >= DYNAMIC_SHARE
+    return {"share_threshold": DYNAMIC_SHARE, **res.rpe_split(flagged)}
 
 
 def _table(r: dict) -> str:

@@ -163,6 +163,8 @@ def _evaluate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.add_argument("--out", help="also write the JSON object to this file")
     p.add_argument("--segments", help="write the per-segment rows here, in the devkit's errors/NN.txt format")
+    p.add_argument("--store", help="the sequence's prepared store: with a dynamic mask (synthetic traffic), the RPE "
+                                   "is also split between pairs with and without moving vehicles")
     p.add_argument("--allow-missing", action="store_true",
                    help="accept a 12-column prediction with fewer lines than the ground truth (frames 0..M-1)")
     p.set_defaults(module="orbsfm.cli.evaluate")

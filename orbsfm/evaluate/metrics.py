@@ -99,11 +99,30 @@ class Evaluation:
     segment_note: str | None = None
     segment_lengths_m: tuple[float, ...] = LENGTHS_M
     per_segment: Segments | None = field(default=None, repr=False, compare=False)
+    # per consecutive pair: its first frame, translation (m) and rotation (deg) error (what RPE averages)
+    pair_frames: np.ndarray | None = field(default=None, repr=False, compare=False)
+    pair_trans_m: np.ndarray | None = field(default=None, repr=False, compare=False)
+    pair_rot_deg: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
-        d.pop("per_segment")
+        for k in ("per_segment", "pair_frames", "pair_trans_m", "pair_rot_deg"):
+            d.pop(k)
         return d
+
+    def rpe_split(self, flagged: np.ndarray) -> dict[str, Any]:
+        """RPE over the pairs whose first frame is ``flagged`` ((N,) bool over the ground truth's
+        frames) and over the others: {"pairs": [flagged, others], "rpe_trans_m": [...], "rpe_rot_deg": [...]}
+        (None where a side has no pair)."""
+        assert self.pair_frames is not None and self.pair_trans_m is not None and self.pair_rot_deg is not None
+        on = np.asarray(flagged, bool)[self.pair_frames]
+
+        def mean(v: np.ndarray) -> float | None:
+            return float(v.mean()) if len(v) else None
+
+        return {"pairs": [int(on.sum()), int((~on).sum())],
+                "rpe_trans_m": [mean(self.pair_trans_m[on]), mean(self.pair_trans_m[~on])],
+                "rpe_rot_deg": [mean(self.pair_rot_deg[on]), mean(self.pair_rot_deg[~on])]}
 
 
 def trajectory_distances(positions: np.ndarray, precision: str = "double") -> np.ndarray:
@@ -284,8 +303,10 @@ def evaluate(gt: np.ndarray, pred: np.ndarray, frames: np.ndarray | None = None,
     i, j = consecutive, consecutive + 1
     # inv(inv(G_i) G_j) inv(P_i) P_j = inv(G_j) G_i inv(P_i) P_j
     rel_err = (inv_g[j] @ g_rel[i]) @ (inv_a[i] @ aligned[j])
-    rpe_t = float(np.sqrt((rel_err[:, :3, 3] ** 2).sum(axis=1)).mean()) if len(consecutive) else math.nan
-    rpe_r = float(np.degrees(_rotation_angle(rel_err)).mean()) if len(consecutive) else math.nan
+    pair_t = np.sqrt((rel_err[:, :3, 3] ** 2).sum(axis=1))
+    pair_r = np.degrees(_rotation_angle(rel_err))
+    rpe_t = float(pair_t.mean()) if len(consecutive) else math.nan
+    rpe_r = float(pair_r.mean()) if len(consecutive) else math.nan
 
     # total turn over successive evaluated frames (a gap of missing frames is one step),
     # from the unaligned poses: relative rotations are alignment-free, as neither a
@@ -318,4 +339,4 @@ def evaluate(gt: np.ndarray, pred: np.ndarray, frames: np.ndarray | None = None,
                       rpe_rot_deg=rpe_r, turn_deg=turn, turn_gt_deg=turn_gt, turn_error_pct=turn_err,
                       segments=len(seg), frames=len(frames), align=align_mode,
                       precision=precision, scale=scale, segment_note=note, segment_lengths_m=lengths,
-                      per_segment=seg)
+                      per_segment=seg, pair_frames=frames[consecutive], pair_trans_m=pair_t, pair_rot_deg=pair_r)

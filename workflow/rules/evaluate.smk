@@ -8,7 +8,8 @@
 EVALUATE_PARAMS = dict(align=EVAL["align"], precision=EVAL["precision"],
                        lengths=" ".join(f"{v:g}" for v in EVAL["segment_lengths"]))
 EVALUATE_SHELL = ("orbsfm evaluate --gt {input.gt} --pred {input.pred} --align {params.align} --precision {params.precision} "
-                  "--lengths {params.lengths} --out {output.metrics} --segments {output.segments} > {log} 2>&1")
+                  "--lengths {params.lengths} --store {input.store} --out {output.metrics} "
+                  "--segments {output.segments} > {log} 2>&1")
 
 
 rule groundtruth:
@@ -36,6 +37,7 @@ rule evaluate:
     input:
         gt=ground_truth_file,
         pred="predictions/{run}/{adapt_id}/{dataset}/{sequence}.txt",
+        store="prepared/{dataset}/{sequence}.zarr",  # its dynamic mask splits the RPE (synthetic traffic)
         src=sources("orbsfm.cli.evaluate"),
     params:
         **EVALUATE_PARAMS,
@@ -59,6 +61,7 @@ rule evaluate_external:
     input:
         gt=ground_truth_file,
         pred=lambda w: f"{EXTERNAL[w.label]}/{w.sequence}.txt",
+        store="prepared/{dataset}/{sequence}.zarr",
         src=sources("orbsfm.cli.evaluate"),
     params:
         **EVALUATE_PARAMS,
