@@ -268,7 +268,8 @@ def test_a_cell_over_seeds_is_mean_and_standard_deviation_with_n(tmp_path):
 
 
 def test_a_best_within_the_spread_is_not_bold():
-    from orbsfm.tables.build import Spread, best_beyond_spread
+    from orbsfm.tables.build import best_beyond_spread
+    from orbsfm.tables.stats import Spread
 
     assert best_beyond_spread({"a": Spread(1.0, 0.3, 3), "b": Spread(1.2, 0.1, 3)}) is None  # 0.2 < 0.3
     assert best_beyond_spread({"a": Spread(1.0, 0.1, 3), "b": Spread(1.2, 0.1, 3)}) == "a"
@@ -302,7 +303,7 @@ def test_the_claims_say_within_the_spread_when_it_is(tmp_path):
     assert "attention is lower, within the spread: not separated (-0.100, spread 0.173)" in claims
 
 
-def test_seeds_train_every_run_once_per_seed_and_the_tables_read_them_all(default_config=None):
+def test_seeds_train_every_run_once_per_seed_and_the_tables_read_them_all():
     from orbsfm.config import seed_runs, training_runs
     from orbsfm.tables.spec import table_config, table_specs
 

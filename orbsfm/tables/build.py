@@ -22,7 +22,9 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 
 from orbsfm.errors import InputError
+from orbsfm.tables.claims import claims_section
 from orbsfm.tables.spec import LAYOUTS, Layout, TableSpec
+from orbsfm.tables.stats import Spread
 
 if TYPE_CHECKING:
     from orbsfm.tables.provenance import ProvenanceGraph
@@ -32,28 +34,6 @@ METRIC_NAMES = {"ate_m": "ATE (m)", "t_err_pct": "Trans. err. (%)", "r_err_deg_p
 TURNS = ("turn_deg", "turn_gt_deg")  # total turn of the prediction and of the ground truth, degrees (+ = right)
 PROTOCOL = ("run", "adapt_id", "align", "precision", "segment_lengths_m", "frames_evaluated", "seed", "code_version")
 REFERENCE_METHODS = {"constant velocity"}  # shown, never bold: the guess every method must beat
-
-
-@dataclass(frozen=True)
-class Spread:
-    """Mean and sample standard deviation (ddof 1; 0 for one value) of n values."""
-
-    mean: float
-    std: float
-    n: int
-
-    @classmethod
-    def of(cls, values: Sequence[float]) -> "Spread | None":
-        if not values:
-            return None
-        n = len(values)
-        mean = math.fsum(values) / n
-        std = math.sqrt(math.fsum((v - mean) ** 2 for v in values) / (n - 1)) if n > 1 else 0.0
-        return cls(mean, std, n)
-
-    def text(self, digits: int = 3, sign: bool = False) -> str:
-        f = f"{{:{'+' if sign else ''}.{digits}f}}"
-        return f.format(self.mean) if self.n == 1 else f"{f.format(self.mean)} ± {self.std:.{digits}f}"
 
 
 @dataclass
@@ -325,8 +305,6 @@ def to_markdown(table: Table, paper: Mapping[str, Any] | None, synthetic: bool) 
             _grid(name, rows, cols, lambda r, c, m: _turn_text(table, r, c), bold=False,
                   metrics={"turn": "Turn (deg)"}, seeds=seeds), ""]
     if table.layout.by_method:
-        from orbsfm.tables.claims import claims_section
-
         out += claims_section(table)
     if paper:
         ptab = paper_table(name, paper)

@@ -17,17 +17,16 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-if TYPE_CHECKING:
-    from orbsfm.tables.build import Spread, Table
+from orbsfm.tables.stats import Spread
+
+Table = Any  # orbsfm.tables.build.Table: its rows, row_keys and col_keys (not imported: build imports this)
 
 GUIDED = ("concat", "attention")  # PoseNets that read ORB, each against "baseline"
 
 
 def _spread(values: list[float]) -> Spread | None:
-    from orbsfm.tables.build import Spread
-
     return Spread.of(values)
 
 
