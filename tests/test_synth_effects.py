@@ -254,3 +254,88 @@ def test_evaluate_splits_the_rpe_by_the_stores_moving_vehicle_frames(busy, tmp_p
     flagged = int((share[:-1] >= split["share_threshold"]).sum())
     assert split["pairs"] == [flagged, len(share) - 1 - flagged] and flagged > 0
     assert all(v is None or v < 1e-9 for v in split["rpe_trans_m"])  # the truth against itself
+
+
+# ---- grades
+def test_the_terrain_keeps_its_slope_and_height_bounds_and_the_ray_hits_lie_on_it():
+    from orbsfm.synth.terrain import MAX_HEIGHT_M, make_terrain
+
+    assert make_terrain(3, 0.0) is None
+    ter = make_terrain(3, 0.06)
+    assert ter.max_slope == pytest.approx(0.06) and ter.max_height <= MAX_HEIGHT_M
+    x, z = np.meshgrid(np.linspace(-200, 200, 401), np.linspace(-200, 200, 401))
+    gx, gz = ter.gradient(x, z)
+    slope = np.hypot(gx, gz)
+    assert 0.03 < slope.max() <= 0.06 + 1e-12
+    # the gradient is the height's: central differences agree
+    e = 1e-4
+    assert np.abs((ter.height(x + e, z) - ter.height(x - e, z)) / (2 * e) - gx).max() < 1e-7
+    h = ter.height(x, z)
+    assert 0.3 < np.abs(h).max() <= ter.max_height
+    # rays from a camera 1.65 m over the ground: each hit is on the surface (y = -h), the first one
+    cam = np.array([5.0, -(ter.height(5.0, 7.0) + 1.65), 7.0])
+    rng = np.random.default_rng(0)
+    D = [rng.uniform(-1, 1, (40, 50)), rng.uniform(-0.3, 0.4, (40, 50)), np.ones((40, 50))]
+    t = ter.intersect(cam, D).astype(np.float64)
+    hit = np.isfinite(t)
+    assert 0.4 < hit.mean() < 1 and not hit[D[1] <= 0].any()
+    px, py, pz = (cam[k] + t[hit] * D[k][hit] for k in range(3))
+    assert np.abs(py + ter.height(px, pz)).max() < 1e-3  # on the surface (float32 t)
+    # no earlier crossing: the ray is above the ground all the way to its hit
+    for frac in (0.25, 0.5, 0.75, 0.95):
+        s = frac * t[hit]
+        qx, qy, qz = (cam[k] + s * D[k][hit] for k in range(3))
+        assert (qy + ter.height(qx, qz) < 0).all()
+
+
+@pytest.fixture(scope="module")
+def graded(tmp_path_factory):
+    """Odometry 00 on a 6 % terrain: a route that climbs or descends, with its depth maps."""
+    root = tmp_path_factory.mktemp("grades")
+    eff = Effects(grade=0.06)
+    layouts.write_kitti_odometry(root, "00", layouts.make_drive(12, FRAMES, effects=eff), SIZE)
+    return root, kitti_odometry.read_sequence(root, "00", camera=2)
+
+
+def test_a_graded_route_changes_height_and_pitch_and_the_warp_proof_holds(graded, shaken):
+    from orbsfm.synth.terrain import grade_motion, make_terrain
+
+    root, seq = graded
+    clean = shaken[1]["clean"].poses
+    drive = layouts.make_drive(12, 30, effects=Effects(grade=0.06))
+    flat = layouts.make_drive(12, 30)
+    # the vehicle's height is the ground's under it, its tilt the slope's
+    T, F = drive.vehicle_to_world, flat.vehicle_to_world
+    ground = drive.world.terrain.height(F[:, 0, 3], F[:, 2, 3])
+    assert np.abs(-T[:, 1, 3] - ground).max() < 1e-9 and np.ptp(ground) > 0.05
+    fwd = T[:, :3, 2]  # the vehicle's forward axis: it climbs where the ground rises
+    climb = -np.diff(ground) / np.linalg.norm(np.diff(F[:, [0, 2], 3], axis=0), axis=1).clip(1e-9)
+    moving = np.linalg.norm(np.diff(F[:, [0, 2], 3], axis=0), axis=1) > 0.2
+    assert np.corrcoef(fwd[1:, 1][moving], climb[moving])[0, 1] > 0.9
+    m = grade_motion(make_terrain(12, 0.06), np.zeros((2, 2)), np.array([0.0, np.pi / 2]))
+    assert np.abs(m[:, :2]).max() <= np.arctan(0.06) + 1e-12
+    # the warp proof holds under the graded poses, and the flat route's poses would not do
+    d = root / "sequences" / "00" / "depth_2"
+    for t in range(FRAMES - 1):
+        a, b = read_rgb(seq.frames[t]), read_rgb(seq.frames[t + 1])
+        da, db = read_depth_png(d / f"{t:06d}.png", 256.0), read_depth_png(d / f"{t + 1:06d}.png", 256.0)
+        err, used = photometric_check(a, da, b, db, relative_pose(seq.poses[t], seq.poses[t + 1]), seq.K)
+        assert used > 0.3 and err < 0.03, (t, err)
+        bad, _ = photometric_check(a, da, b, db, relative_pose(clean[t], clean[t + 1]), seq.K)
+        assert bad > err
+
+
+def test_oxts_packets_carry_the_climb_and_pykitti_reads_it_back(tmp_path):
+    import pykitti
+
+    packets = layouts.oxts_packets(layouts.make_drive(11, 30, effects=Effects(grade=0.08)))
+    assert np.ptp(packets[:, 2]) > 0.05  # the altitude changes along the route
+    drive = layouts.make_drive(11, 6, effects=Effects(grade=0.08))
+    layouts.write_kitti_raw_calib(tmp_path / "2011_09_26", SIZE)
+    layouts.write_kitti_raw_drive(tmp_path / "2011_09_26" / "2011_09_26_drive_0001_sync", drive, SIZE, cameras=(2,))
+    data = pykitti.raw(str(tmp_path), "2011_09_26", "0001")
+    T_imu = layouts.imu_poses_world(drive)
+    ours = np.stack([np.linalg.inv(T_imu[0]) @ T for T in T_imu])
+    theirs = np.stack([np.linalg.inv(data.oxts[0].T_w_imu) @ o.T_w_imu for o in data.oxts])
+    assert np.abs(ours - theirs).max() < 1e-6
+    assert np.abs(theirs[:, 2, 3]).max() > 1e-4  # pykitti's z (up) moves: the climb is in the packets

@@ -18,7 +18,10 @@ index, so the ground truth knows it exactly:
 - ``sun_drift``: a sun whose azimuth turns (degrees a second): the light on each
   wall changes between frames, by the wall's orientation, not one gain for all;
 - ``low_texture``: a share of the buildings' walls painted plain, with almost no
-  texture for the dense photometric loss to hold on to.
+  texture for the dense photometric loss to hold on to;
+- ``grade``: a ground that rises and falls (:mod:`orbsfm.synth.terrain`), slopes up
+  to ``grade`` (rise over run): the vehicle climbs and descends, pitching and rolling
+  with the road, so its height changes over a route.
 
 The vehicle pose of the trajectory (what every layout's ground truth is written
 from) includes the suspension; the photometric effects touch the image only.
@@ -52,6 +55,7 @@ class Effects:
         sun_drift: how fast the sun's azimuth turns, degrees a second: the light on each
             wall orientation changes from frame to frame, each differently.
         low_texture: the share of building walls painted a plain, almost uniform colour.
+        grade: the steepest slope of the terrain, rise over run (0.06: 6 %).
     """
 
     exposure: float = 0.0
@@ -62,6 +66,7 @@ class Effects:
     traffic: int = 0
     sun_drift: float = 0.0
     low_texture: float = 0.0
+    grade: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -69,6 +74,8 @@ class Effects:
                 raise InvalidValueError(f"synthetic.effects.{f.name} must be >= 0, got {getattr(self, f.name)}")
         if self.low_texture > 1:
             raise InvalidValueError(f"synthetic.effects.low_texture is a share in [0, 1], got {self.low_texture}")
+        if self.grade > 0.15:
+            raise InvalidValueError(f"synthetic.effects.grade is a slope up to 0.15 (15 %), got {self.grade}")
         if self.bump_every_m <= 0:
             raise InvalidValueError(f"synthetic.effects.bump_every_m must be > 0, got {self.bump_every_m}")
 

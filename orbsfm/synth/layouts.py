@@ -21,7 +21,7 @@ Every folder is written to a temporary sibling and renamed when complete.
 from __future__ import annotations
 
 import datetime as dt
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -31,6 +31,7 @@ from orbsfm.io.atomic import atomic_directory, write_text
 from orbsfm.synth import rig
 from orbsfm.synth.effects import (Effects, apply_photometric, body_motion, body_transforms, exposure_gains,
                                   plain_walls)
+from orbsfm.synth.terrain import grade_motion, make_terrain
 from orbsfm.synth.traffic import Traffic, dynamic_mask, make_traffic
 
 FPS = 10.0
@@ -121,6 +122,9 @@ def make_drive(seed: int, frames: int, *, stops: bool = True, effects: Effects |
     world = plain_walls(make_world(seed), effects, seed)
     traj = make_route(world, seed, frames, fps=FPS, stops=stops)
     T_wv = traj.vehicle_to_world()
+    if effects.grade > 0:  # the vehicle rides the terrain: its height, pitch and roll
+        world = replace(world, terrain=make_terrain(seed, effects.grade))
+        T_wv = T_wv @ body_transforms(grade_motion(world.terrain, np.asarray(traj.position), np.asarray(traj.yaw)))
     if effects.moves_body:
         T_wv = T_wv @ body_transforms(body_motion(effects, seed, np.asarray(traj.position)))
     traffic = None

@@ -5,7 +5,8 @@ axes: x right, y down, z forward). Pixel (u, v) has integer coordinates at pixel
 centres; its ray is ``K^-1 [u, v, 1]`` (camera z = 1), so the ray parameter at a
 hit equals the z-depth. K must have zero skew.
 
-Rendering: the ground plane y = 0 is intersected analytically for every pixel;
+Rendering: the ground plane y = 0 (or the terrain's height field,
+:mod:`orbsfm.synth.terrain`, bracketed and bisected) is intersected for every pixel;
 boxes near the camera (default 200 m) that survive frustum culling are drawn face
 by face over each face's projected screen bounding box (ray-plane intersection for
 those pixels only, z-test against the depth buffer, faces crossing the near plane
@@ -106,10 +107,9 @@ def _clip_near(poly: np.ndarray, near: float) -> np.ndarray:
     return np.array(out)
 
 
-def _visible_boxes(world: World, K: np.ndarray, R: np.ndarray, cam: np.ndarray, width: int, height: int,
+def _visible_boxes(b: np.ndarray, K: np.ndarray, R: np.ndarray, cam: np.ndarray, width: int, height: int,
                    max_dist: float) -> np.ndarray:
-    """Indices of boxes within max_dist (horizontally) that intersect the view frustum, nearest first."""
-    b = world.boxes
+    """Indices of boxes b (M, 6) within max_dist (horizontally) that intersect the view frustum, nearest first."""
     dx = np.maximum(np.maximum(b[:, 0] - cam[0], cam[0] - b[:, 3]), 0.0)
     dz = np.maximum(np.maximum(b[:, 2] - cam[2], cam[2] - b[:, 5]), 0.0)
     dist = np.hypot(dx, dz)
@@ -155,14 +155,20 @@ def render(world: World, K: np.ndarray, T_wc: np.ndarray, width: int, height: in
     depth = np.full((H, W), np.inf, dtype=np.float32)
     face = np.full((H, W), -1, dtype=np.int32)  # -1 sky, 0 ground, 8 * (box + 1) + local face
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        if cam[1] < 0.0:
+        if world.terrain is not None:
+            tg = world.terrain.intersect(cam, D)
+            g = np.isfinite(tg)
+            np.copyto(depth, tg, where=g)
+            face[g] = 0
+        elif cam[1] < 0.0:
             tg = np.float32(-cam[1]) / D[1]
             g = D[1] > 1e-7
             np.copyto(depth, tg, where=g)
             face[g] = 0
         c32 = cam.astype(np.float32)
-        for bi in _visible_boxes(world, K, R, cam, W, H, max_dist):
-            b = world.boxes[bi]
+        boxes = world.seated_boxes()
+        for bi in _visible_boxes(boxes, K, R, cam, W, H, max_dist):
+            b = boxes[bi]
             for local, axis, q, corners in _face_planes(b, cam):
                 pc = _clip_near((corners - cam) @ R, NEAR_M)
                 if len(pc) < 3:

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from orbsfm.synth.rig import CAMERA_HEIGHT_M  # one camera height: the rig's
+from orbsfm.synth.terrain import Terrain
 
 
 KIND_BUILDING = 0
@@ -85,7 +86,9 @@ class World:
     world z (faces normal to x, top) before the texture lookup. tint: (M, 3)
     float32 multiplies the looked-up albedo. clouds: (h, w) float32 in [0, 1],
     cloud density over (elevation 0..90 deg down the rows, azimuth -180..180 deg
-    across the columns).
+    across the columns). terrain: the ground's height field, or None for the plane
+    y = 0; ``boxes`` are then given on a flat ground and :meth:`seated_boxes` stands
+    them on it.
     """
 
     seed: int
@@ -108,6 +111,11 @@ class World:
     textures: tuple[Texture, ...]
     ground_tex: int
     clouds: np.ndarray
+    terrain: Terrain | None = None  # grades (orbsfm.synth.terrain); None: the flat plane y = 0
+
+    def seated_boxes(self) -> np.ndarray:
+        """(M, 6) the boxes where they stand: on the terrain, or ``boxes`` on a flat ground."""
+        return self.boxes if self.terrain is None else self.terrain.seat(self.boxes)
 
     def street_x(self, i: int) -> float:
         """x of the centre line of north-south street i."""

@@ -31,6 +31,9 @@ class RouteScore:
         ate_m, guess_ate_m: ATE (7-DoF) of the prediction and of the constant-velocity guess.
         turn_deg, turn_gt_deg: total turn predicted and true (positive = right).
         forward: mean predicted direction of travel along the camera's z axis (1 = straight ahead).
+        climb_m, climb_gt_m: height gained from the first frame to the last, up the first
+            camera's -y axis: the prediction's at the truth's scale (times the ratio of the
+            path lengths), and the truth's.
     """
 
     name: str
@@ -39,6 +42,8 @@ class RouteScore:
     turn_deg: float
     turn_gt_deg: float
     forward: float
+    climb_m: float = 0.0
+    climb_gt_m: float = 0.0
 
     @property
     def ate_ratio(self) -> float:
@@ -49,11 +54,17 @@ class RouteScore:
         """|turn - true turn| / |true turn|."""
         return abs(self.turn_deg - self.turn_gt_deg) / abs(self.turn_gt_deg)
 
+    @property
+    def climb_error(self) -> float:
+        """|climb - true climb| / |true climb|."""
+        return abs(self.climb_m - self.climb_gt_m) / max(abs(self.climb_gt_m), 1e-12)
+
     def as_dict(self) -> dict[str, Any]:
         return {"route": self.name, "ate_m": round(self.ate_m, 3), "guess_ate_m": round(self.guess_ate_m, 3),
                 "ate_ratio": round(self.ate_ratio, 3), "turn_deg": round(self.turn_deg, 1),
                 "turn_gt_deg": round(self.turn_gt_deg, 1), "turn_error": round(self.turn_error, 3),
-                "forward": round(self.forward, 3)}
+                "forward": round(self.forward, 3), "climb_m": round(self.climb_m, 3),
+                "climb_gt_m": round(self.climb_gt_m, 3)}
 
 
 @dataclass(frozen=True)
@@ -144,8 +155,11 @@ def score_routes(pose_net, routes: Sequence[tuple[str, Path, Path]], densify: Ma
         rel = np.linalg.inv(pred[:-1]) @ pred[1:]
         steps = rel[:, :3, 3]
         forward = float((steps.mean(0) / max(np.linalg.norm(steps, axis=1).mean(), 1e-12))[2])
+        length = float(np.linalg.norm(np.diff(gt[:, :3, 3], axis=0), axis=1).sum())
+        length_pred = float(np.linalg.norm(steps, axis=1).sum())
+        climb = -pred[-1, 1, 3] * length / max(length_pred, 1e-12)  # up is -y; at the truth's scale
         scores.append(RouteScore(name, ate(pred, gt, PAPER_ALIGNMENT), ate(constant_velocity(len(gt)), gt, PAPER_ALIGNMENT),
-                                 total_turn(pred), total_turn(gt), forward))
+                                 total_turn(pred), total_turn(gt), forward, float(climb), float(-gt[-1, 1, 3])))
     pose_net.train(was_training)
     return scores
 

@@ -1,0 +1,179 @@
+"""Grades: a ground that rises and falls, so that a drive climbs and the camera pitches with it.
+
+The ground is the height field ``y = -h(x, z)`` (world y points down) with
+
+    h(x, z) = sum_i a_i sin(k_i . (x, z) + phi_i),
+
+plane waves of random direction and wavelength (60-120 m), one main, the others smaller,, scaled so that no
+slope exceeds ``grade`` (``a_i |k_i|`` sums to it) and no height exceeds
+:data:`MAX_HEIGHT_M`. The boxes of the world keep their footprint and height above
+the ground: :meth:`Terrain.seat` lifts each to the ground under its centre and
+sinks its base below the lowest ground, so that no box floats on a slope (the
+part under the ground is hidden by the ground in front of it). The vehicle rides
+the surface: :func:`grade_motion` gives its pitch and roll from the slope under
+it and its height from the ground, in :func:`orbsfm.synth.effects.body_transforms`'
+form, so that every layout's ground truth carries them.
+
+Written by hand: the renderer casts rays analytically (no mesh), and no library
+intersects a ray with a sum of sines.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from orbsfm.errors import InvalidValueError
+
+MAX_HEIGHT_M = 3.0
+"""Largest ground height above or below y = 0."""
+WAVELENGTH_M = (60.0, 120.0)
+MARCH_M = 5.0
+"""Longest step across the ground of the march along a ray (a twelfth of the shortest wave)."""
+MAX_RANGE_M = 250.0
+"""No ground hit beyond this distance across the ground (the sky is drawn there; boxes end at 200 m)."""
+BISECTIONS = 22
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """The ground height field (see the module docstring).
+
+    Attributes:
+        amplitude: (n,) metres.
+        wave: (n, 2) wave vectors in world (x, z), radians a metre.
+        phase: (n,) radians.
+    """
+
+    amplitude: np.ndarray
+    wave: np.ndarray
+    phase: np.ndarray
+
+    @property
+    def max_height(self) -> float:
+        """Bound on |h| (metres)."""
+        return float(np.sum(np.abs(self.amplitude)))
+
+    @property
+    def max_slope(self) -> float:
+        """Bound on |grad h|."""
+        return float(np.sum(np.abs(self.amplitude) * np.linalg.norm(self.wave, axis=1)))
+
+    def _arg(self, x: np.ndarray, z: np.ndarray) -> list[np.ndarray]:
+        return [self.wave[i, 0] * x + self.wave[i, 1] * z + self.phase[i] for i in range(len(self.amplitude))]
+
+    def height(self, x, z) -> np.ndarray:
+        """Ground height h (metres, up) at world (x, z), any matching shapes."""
+        x, z = np.asarray(x, dtype=np.float64), np.asarray(z, dtype=np.float64)
+        return sum(a * np.sin(arg) for a, arg in zip(self.amplitude, self._arg(x, z)))
+
+    def gradient(self, x, z) -> tuple[np.ndarray, np.ndarray]:
+        """(dh/dx, dh/dz) at world (x, z)."""
+        x, z = np.asarray(x, dtype=np.float64), np.asarray(z, dtype=np.float64)
+        gx, gz = np.zeros(np.broadcast(x, z).shape), np.zeros(np.broadcast(x, z).shape)
+        for i, arg in enumerate(self._arg(x, z)):
+            c = self.amplitude[i] * np.cos(arg)
+            gx = gx + c * self.wave[i, 0]
+            gz = gz + c * self.wave[i, 1]
+        return gx, gz
+
+    def seat(self, boxes: np.ndarray) -> np.ndarray:
+        """(M, 6) world boxes of ``boxes`` (M, 6) given on a flat ground (ymax = 0, ymin =
+        -height): each lifted by the ground height under its centre, its base sunk to
+        ``max_height`` below y = 0."""
+        b = np.array(boxes, dtype=np.float64, copy=True)
+        if len(b) == 0:
+            return b
+        h = self.height(0.5 * (b[:, 0] + b[:, 3]), 0.5 * (b[:, 2] + b[:, 5]))
+        b[:, 1] -= h
+        b[:, 4] = np.maximum(b[:, 4] - h, self.max_height + 0.01)
+        return b
+
+    def intersect(self, cam: np.ndarray, D: list[np.ndarray]) -> np.ndarray:
+        """Ray parameter t of each ray's first ground hit, ``inf`` where it has none.
+
+        Every ground point lies in the band ``|y| <= max_height``; each ray is
+        marched through its part of the band (up to :data:`MAX_RANGE_M` away) in
+        steps of at most :data:`MARCH_M` across the ground, and the first step that ends below the ground is bisected.
+
+        Args:
+            cam: (3,) camera centre in the world, above the ground under it.
+            D: world ray directions, three (H, W) arrays (camera z = 1, so t is the z-depth).
+
+        Returns:
+            (H, W) float32.
+        """
+        A = self.max_height
+        dx, dy, dz = (d.astype(np.float64).ravel() for d in D)
+        out = np.full(dx.shape, np.inf)
+        flat = np.hypot(dx, dz)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            enter = np.where(dy > 0, (-A - cam[1]) / dy, np.where(dy < 0, (A - cam[1]) / dy, -np.inf))
+            leave = np.where(dy > 0, (A - cam[1]) / dy, np.where(dy < 0, (-A - cam[1]) / dy, np.inf))
+        inside = abs(cam[1]) <= A
+        t_lo = np.maximum(np.where(inside, 0.0, enter), 0.0)
+        t_hi = np.minimum(leave, MAX_RANGE_M / np.maximum(flat, 1e-9))
+        if not inside:  # from above the band only rays that point down reach it
+            t_hi = np.where(dy > 0, t_hi, -np.inf)
+        todo = np.flatnonzero(t_hi > t_lo)
+        step = MARCH_M / np.maximum(flat[todo], 1e-9)
+
+        def below(idx: np.ndarray, t: np.ndarray) -> np.ndarray:  # the point at t is under the ground
+            return cam[1] + t * dy[idx] + self.height(cam[0] + t * dx[idx], cam[2] + t * dz[idx]) >= 0
+
+        idx, prev = todo, t_lo[todo]
+        found_idx, found_lo, found_hi = [], [], []
+        while len(idx):
+            t = np.minimum(prev + step, t_hi[idx])
+            hit = below(idx, t)
+            found_idx.append(idx[hit])
+            found_lo.append(prev[hit])
+            found_hi.append(t[hit])
+            go = ~hit & (t < t_hi[idx])
+            idx, prev, step = idx[go], t[go], step[go]
+        idx = np.concatenate(found_idx) if found_idx else np.empty(0, dtype=np.int64)
+        lo = np.concatenate(found_lo) if found_lo else np.empty(0)
+        hi = np.concatenate(found_hi) if found_hi else np.empty(0)
+        for _ in range(BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            under = below(idx, mid)
+            hi = np.where(under, mid, hi)
+            lo = np.where(under, lo, mid)
+        out[idx] = 0.5 * (lo + hi)
+        return out.reshape(D[0].shape).astype(np.float32)
+
+
+def make_terrain(seed: int, grade: float, waves: int = 2) -> Terrain | None:
+    """The height field of a world seed with slopes up to ``grade`` (rise over run); None at 0."""
+    if grade <= 0:
+        return None
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x67AD3]))
+    lam = rng.uniform(*WAVELENGTH_M, waves)
+    theta = rng.uniform(0.0, 2 * math.pi, waves)
+    k = (2 * math.pi / lam)[:, None] * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    share = np.array([1.0, *rng.uniform(0.2, 0.4, waves - 1)])  # one main wave, the others smaller
+    a = grade * share / share.sum() / np.linalg.norm(k, axis=1)  # sum a_i |k_i| = grade
+    if a.sum() > MAX_HEIGHT_M:
+        a *= MAX_HEIGHT_M / a.sum()
+    return Terrain(amplitude=a, wave=k, phase=rng.uniform(0.0, 2 * math.pi, waves))
+
+
+def grade_motion(terrain: Terrain | None, position: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """(N, 3) pitch (rad, + = nose down), roll (rad, + = right side down) and heave (m, up) of a
+    vehicle on the terrain at ground positions (N, 2) world (x, z) with headings ``yaw`` (N,):
+    the slope under it along and across its heading, and the ground height. Zeros without one."""
+    position = np.asarray(position, dtype=np.float64).reshape(-1, 2)
+    out = np.zeros((len(position), 3))
+    if terrain is None or len(position) == 0:
+        return out
+    x, z = position[:, 0], position[:, 1]
+    gx, gz = terrain.gradient(x, z)
+    yaw = np.asarray(yaw, dtype=np.float64)
+    along = gx * np.sin(yaw) + gz * np.cos(yaw)  # rise along the heading (sin yaw, cos yaw)
+    across = gx * np.cos(yaw) - gz * np.sin(yaw)  # rise towards the right (cos yaw, -sin yaw)
+    out[:, 0] = -np.arctan(along)  # uphill: nose up
+    out[:, 1] = -np.arctan(across)  # ground rising to the right: right side up
+    out[:, 2] = terrain.height(x, z)
+    return out
