@@ -38,7 +38,7 @@ def main() -> None:
 
     import torch
 
-    from orbsfm.tools.learning import build_stores, learning_curve
+    from orbsfm.tools.learning import VALIDATION_ROUTE_SEEDS, build_stores, learning_curve
     from orbsfm.train.options import RunOptions
 
     torch.set_num_threads(args.threads)
@@ -52,7 +52,7 @@ def main() -> None:
     opt = RunOptions.from_mapping(values)
     tmp = Path(tempfile.mkdtemp(prefix="orbsfm-curve-"))
     try:
-        stores = build_stores(tmp, config, base_dir=REPO)
+        stores = build_stores(tmp, config, VALIDATION_ROUTE_SEEDS, base_dir=REPO)  # tuning: never the test routes
         for it, seconds, scores in learning_curve(opt, stores, args.every, tmp / "run"):
             ratios = [s.ate_ratio for s in scores]
             print(json.dumps({"posenet": args.posenet, "iteration": it, "train_s": round(seconds, 1),

@@ -1,7 +1,7 @@
 """How much a training run's outcome depends on its seed: unseen-route scores over several seeds.
 
     .venv/bin/python benchmarks/seed_spread.py [--posenets baseline concat attention] [--seeds 0 1 2]
-        [--variant NAME KEY=VALUE ...] [--jobs 2] [--effects JSON]
+        [--variant NAME KEY=VALUE ...] [--jobs 2] [--effects JSON] [--routes validation|test]
 
 Renders the default's training drives and the three unseen routes once
 (orbsfm.tools.learning, as the learning test does), then trains every
@@ -51,11 +51,13 @@ def main() -> None:
                     help="a named set of overrides of the training defaults (values parsed as YAML)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--no-default", action="store_true", help="run only the named variants")
+    ap.add_argument("--routes", choices=("validation", "test"), default="validation",
+                    help="score on the validation routes (tune here) or the test routes (report once)")
     ap.add_argument("--effects", default=None, metavar="JSON",
                     help="synthetic.effects for the rendered drives and routes (orbsfm/synth/effects.py)")
     args = ap.parse_args()
 
-    from orbsfm.tools.learning import build_stores
+    from orbsfm.tools.learning import ROUTE_SEEDS, build_stores
 
     config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
     if args.effects is not None:
@@ -65,7 +67,7 @@ def main() -> None:
         variants[name] = {k: yaml.safe_load(v) for k, _, v in (item.partition("=") for item in items)}
     tmp = Path(tempfile.mkdtemp(prefix="orbsfm-seeds-"))
     try:
-        stores = build_stores(tmp, config, base_dir=REPO)
+        stores = build_stores(tmp, config, ROUTE_SEEDS[args.routes], base_dir=REPO)
         jobs = [(name, {**config["training"]["defaults"], **over, "posenet": posenet, "seed": seed,
                         "checkpoint_every": 10**9}, stores, str(tmp / f"{name}-{posenet}-{seed}"))
                 for name, over in variants.items() for posenet in args.posenets for seed in args.seeds]

@@ -82,14 +82,14 @@ def learning_stores(tmp_path_factory):
     import yaml
     from filelock import FileLock
 
-    from orbsfm.tools.learning import Stores, build_stores
+    from orbsfm.tools.learning import TEST_ROUTE_SEEDS, Stores, build_stores
 
     shared = tmp_path_factory.getbasetemp().parent  # common to every worker of this session
     root, done = shared / "learning_stores", shared / "learning_stores.json"
     with FileLock(str(shared / "learning_stores.lock")):
         if not done.exists():
             config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
-            stores = build_stores(root, config, base_dir=REPO)
+            stores = build_stores(root, config, TEST_ROUTE_SEEDS, base_dir=REPO)  # never tuned on
             done.write_text(json.dumps({"train": [str(p) for p in stores.train],
                                         "train_orb": [str(p) for p in stores.train_orb],
                                         "routes": [[n, str(p), str(o)] for n, p, o in stores.routes]}))

@@ -1,8 +1,9 @@
-"""Training learns: the synthetic default's baseline and attention PoseNets, trained
-from scratch with config/config.yaml's options, on routes they never saw.
+"""Training learns: the synthetic default's three PoseNets, trained from scratch with
+config/config.yaml's options, on routes they never saw.
 
-What each run must get right on every unseen route (rendered with seeds the
-config does not use, each with a turn and a full stop): a lower ATE (7-DoF)
+What each run must get right on every unseen route (the test routes,
+``orbsfm.tools.learning.TEST_ROUTE_SEEDS``: seeds no config renders and no tuning
+scored, each with a turn and a full stop): a lower ATE (7-DoF)
 than the constant-velocity guess, the direction of travel (mostly straight
 ahead: more than 0.6 of each step, where the degenerate solutions of short
 runs travel 0.03-0.4 of it sideways or upwards), and the turn, its sign and

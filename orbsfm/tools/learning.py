@@ -19,7 +19,14 @@ from typing import Any
 
 import numpy as np
 
-HELD_OUT_SEEDS = (7001, 7002, 7003)  # odometry routes no config renders
+# Odometry routes no config renders, 100 frames, each with a turn and a full stop.
+VALIDATION_ROUTE_SEEDS = (7001, 7002, 7003)
+"""Tuned on: the step count, learning rate, ramp and loss scales of the default were chosen
+by their scores here (docs/BENCHMARKS.md, "Learning in minutes")."""
+TEST_ROUTE_SEEDS = (8001, 8002, 8006)
+"""Scored by the learning test and never tuned on: the first two seeds from 8001 on, and the
+first of them that turns right (8001 and 8002 turn left), picked by the world alone."""
+ROUTE_SEEDS = {"validation": VALIDATION_ROUTE_SEEDS, "test": TEST_ROUTE_SEEDS}
 
 
 @dataclass(frozen=True)
@@ -76,7 +83,7 @@ class Stores:
     routes: list[tuple[str, Path, Path]]
 
 
-def build_stores(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence[int] = HELD_OUT_SEEDS,
+def build_stores(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence[int] = TEST_ROUTE_SEEDS,
                  route_frames: int | None = None, base_dir: Path = Path(".")) -> Stores:
     """Render, prepare and ORB-cache the default's training drives and unseen routes under ``root``.
 
