@@ -114,8 +114,8 @@ def test_the_effects_knobs_are_checked():
 
     with pytest.raises(InvalidValueError, match="noise must be >= 0"):
         Effects(noise=-1)
-    with pytest.raises(InvalidValueError, match=r"unknown key\(s\) \['blur'\]"):
-        Effects.from_mapping({"blur": 1})
+    with pytest.raises(InvalidValueError, match=r"unknown key\(s\) \['shutter'\]"):
+        Effects.from_mapping({"shutter": 1})
 
 
 # ---- traffic
@@ -339,3 +339,31 @@ def test_oxts_packets_carry_the_climb_and_pykitti_reads_it_back(tmp_path):
     theirs = np.stack([np.linalg.inv(data.oxts[0].T_w_imu) @ o.T_w_imu for o in data.oxts])
     assert np.abs(ours - theirs).max() < 1e-6
     assert np.abs(theirs[:, 2, 3]).max() > 1e-4  # pykitti's z (up) moves: the climb is in the packets
+
+
+# ---- motion blur
+def test_motion_blur_averages_the_exposure_and_leaves_a_standing_camera_sharp():
+    from orbsfm.errors import InvalidValueError
+    from orbsfm.synth.effects import BLUR_SAMPLES, exposure_offsets
+
+    sharp, blurred = layouts.make_drive(12, 60), layouts.make_drive(12, 60, effects=Effects(blur=0.05))
+    T = layouts.camera_poses_odometry(sharp)
+    assert len(sharp.exposure(T[5], 5)) == 1 and np.array_equal(sharp.exposure(T[5], 5)[0][1], T[5])
+    offsets = exposure_offsets(blurred.effects)
+    assert len(offsets) == BLUR_SAMPLES and offsets[BLUR_SAMPLES // 2] == 0 and np.ptp(offsets) == pytest.approx(0.04)
+    moving = 5 + int(np.argmax(sharp.speed[5:] > 3.0))  # inside the route: no end to hold the camera
+    samples = blurred.exposure(T[moving], moving)
+    assert np.array_equal(samples[BLUR_SAMPLES // 2][1], T[moving])  # the frame's own pose: the truth's
+    centres = np.array([s[1][:3, 3] for s in samples])
+    travelled = np.linalg.norm(centres[-1] - centres[0])
+    assert travelled == pytest.approx(sharp.speed[moving] * 0.04, rel=0.1)  # the camera moves during the exposure
+    ra, a = layouts._render(sharp, T[moving], SIZE, moving)
+    rb, b = layouts._render(blurred, T[moving], SIZE, moving)
+    assert np.array_equal(ra.depth, rb.depth)  # depth and masks: the frame's own time
+    grad = [np.abs(np.diff(x.astype(float), axis=1)).mean() for x in (a, b)]
+    assert grad[1] < 0.99 * grad[0]  # blurred: less fine detail (2 % at 5 cm a sample)
+    stopped = int(np.flatnonzero(sharp.speed < 1e-9)[2])  # a full stop: nothing moves, nothing blurs
+    assert np.array_equal(layouts._render(sharp, T[stopped], SIZE, stopped)[1],
+                          layouts._render(blurred, T[stopped], SIZE, stopped)[1])
+    with pytest.raises(InvalidValueError, match="shorter than a frame"):
+        Effects(blur=0.1)

@@ -19,6 +19,10 @@ index, so the ground truth knows it exactly:
   wall changes between frames, by the wall's orientation, not one gain for all;
 - ``low_texture``: a share of the buildings' walls painted plain, with almost no
   texture for the dense photometric loss to hold on to;
+- ``blur``: motion blur, the camera's exposure time in seconds: each image is the
+  mean of :data:`BLUR_SAMPLES` renders at times spread over the exposure, centred on
+  the frame's time (the pose its ground truth gives), the camera moving between
+  them along the route and the vehicles that drive moving too;
 - ``grade``: a ground that rises and falls (:mod:`orbsfm.synth.terrain`), slopes up
   to ``grade`` (rise over run): the vehicle climbs and descends, pitching and rolling
   with the road, so its height changes over a route.
@@ -39,6 +43,8 @@ import numpy as np
 from orbsfm.errors import InvalidValueError
 
 FPS = 10.0
+BLUR_SAMPLES = 5
+"""Renders averaged into a motion-blurred image."""
 
 
 @dataclass(frozen=True)
@@ -56,6 +62,7 @@ class Effects:
             wall orientation changes from frame to frame, each differently.
         low_texture: the share of building walls painted a plain, almost uniform colour.
         grade: the steepest slope of the terrain, rise over run (0.06: 6 %).
+        blur: exposure time, seconds (0.02: a fifth of the 0.1 s between frames at 10 Hz).
     """
 
     exposure: float = 0.0
@@ -67,6 +74,7 @@ class Effects:
     sun_drift: float = 0.0
     low_texture: float = 0.0
     grade: float = 0.0
+    blur: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -74,6 +82,9 @@ class Effects:
                 raise InvalidValueError(f"synthetic.effects.{f.name} must be >= 0, got {getattr(self, f.name)}")
         if self.low_texture > 1:
             raise InvalidValueError(f"synthetic.effects.low_texture is a share in [0, 1], got {self.low_texture}")
+        if self.blur >= 1.0 / FPS:
+            raise InvalidValueError(f"synthetic.effects.blur is an exposure time shorter than a frame "
+                                    f"({1.0 / FPS} s), got {self.blur}")
         if self.grade > 0.15:
             raise InvalidValueError(f"synthetic.effects.grade is a slope up to 0.15 (15 %), got {self.grade}")
         if self.bump_every_m <= 0:
@@ -98,6 +109,15 @@ class Effects:
     @property
     def moves_body(self) -> bool:
         return self.suspension > 0 or self.heave > 0
+
+
+def exposure_offsets(effects: Effects) -> np.ndarray:
+    """Seconds from the frame's time of the renders averaged into one image: (1,) zeros
+    without blur, else :data:`BLUR_SAMPLES` evenly over the exposure, centred on 0."""
+    if effects.blur == 0:
+        return np.zeros(1)
+    k = np.arange(BLUR_SAMPLES)
+    return ((k + 0.5) / BLUR_SAMPLES - 0.5) * effects.blur
 
 
 def _rng(seed: int, *stream: int) -> np.random.Generator:

@@ -30,7 +30,7 @@ import numpy as np
 from orbsfm.io.atomic import atomic_directory, write_text
 from orbsfm.synth import rig
 from orbsfm.synth.effects import (Effects, apply_photometric, body_motion, body_transforms, exposure_gains,
-                                  plain_walls)
+                                  exposure_offsets, plain_walls)
 from orbsfm.synth.terrain import grade_motion, make_terrain
 from orbsfm.synth.traffic import Traffic, dynamic_mask, make_traffic
 
@@ -108,6 +108,36 @@ class Drive:
         """(H, W) uint8 dynamic mask of a render (255 on movers), None without traffic."""
         return None if self.traffic is None else dynamic_mask(r.box, self.traffic).astype(np.uint8) * 255
 
+    def vehicle_at(self, t: float) -> np.ndarray:
+        """(4, 4) vehicle-to-world at time ``t`` (s), between two frames: the translation
+        linear, the rotation along the geodesic; held at the route's ends."""
+        import cv2  # Rodrigues: the rotation's axis-angle and back
+
+        times, T = self.times, self.vehicle_to_world
+        i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2))
+        a = float(np.clip((t - times[i]) / max(times[i + 1] - times[i], 1e-12), 0.0, 1.0))
+        out = np.eye(4)
+        axis_angle = cv2.Rodrigues(T[i, :3, :3].T @ T[i + 1, :3, :3])[0]
+        out[:3, :3] = T[i, :3, :3] @ cv2.Rodrigues(a * axis_angle)[0]
+        out[:3, 3] = (1 - a) * T[i, :3, 3] + a * T[i + 1, :3, 3]
+        return out
+
+    def exposure(self, T_wc: np.ndarray, frame: int) -> list[tuple[object, np.ndarray, float]]:
+        """(world, camera-to-world, sun shift) of each render averaged into ``frame``'s image,
+        the camera ``T_wc`` at the frame's time: the frame alone without ``effects.blur``; else
+        one per sample of :func:`~orbsfm.synth.effects.exposure_offsets`, the camera carried along
+        the route and the movers driven on."""
+        out = []
+        for dt in exposure_offsets(self.effects):
+            if dt == 0:
+                out.append((self.world_at(frame), T_wc, self.sun_shift(frame)))
+                continue
+            t = float(self.times[frame]) + float(dt)
+            move = self.vehicle_at(t) @ np.linalg.inv(self.vehicle_to_world[frame])
+            world = self.world if self.traffic is None else self.traffic.world_at(self.world, t)
+            out.append((world, move @ T_wc, self.effects.sun_drift * t))
+        return out
+
     def camera_view(self, rgb: np.ndarray, frame: int, camera: int = 0) -> np.ndarray:
         """The camera's image of a clean render of ``frame`` (gain and sensor noise applied)."""
         gain = 1.0 if self.gains is None else float(self.gains[frame])
@@ -134,12 +164,30 @@ def make_drive(seed: int, frames: int, *, stops: bool = True, effects: Effects |
                  gains=exposure_gains(effects, seed, frames) if effects.exposure > 0 else None, traffic=traffic)
 
 
+def _exposure_renders(drive: Drive, K: np.ndarray, T_wc: np.ndarray, size: tuple[int, int], frame: int
+                      ) -> tuple[object, list[tuple[object, float]]]:
+    """The frame's own render (its depth and dynamic mask) and every (render, sun shift) of
+    its exposure (:meth:`Drive.exposure`: the frame's alone without blur)."""
+    from orbsfm.synth.render import render
+
+    samples = [(render(world, K, T, size[0], size[1]), sun) for world, T, sun in drive.exposure(T_wc, frame)]
+    return samples[len(samples) // 2][0], samples
+
+
+def _shade_exposure(samples: list[tuple[object, float]], condition: str) -> np.ndarray:
+    """(H, W, 3) uint8: the lit render, or the mean of the exposure's lit renders (rounded)."""
+    from orbsfm.synth.render import shade
+
+    if len(samples) == 1:
+        return shade(samples[0][0], condition, samples[0][1])
+    acc = sum(shade(r, condition, sun).astype(np.float32) for r, sun in samples)
+    return np.clip(np.rint(acc / np.float32(len(samples))), 0, 255).astype(np.uint8)
+
+
 def _render(drive: Drive, T_wc: np.ndarray, size: tuple[int, int], frame: int, camera: int = 0,
             condition: str = "clone"):
-    from orbsfm.synth.render import render, shade
-
-    r = render(drive.world_at(frame), rig.intrinsics(size), T_wc, size[0], size[1])
-    return r, drive.camera_view(shade(r, condition, drive.sun_shift(frame)), frame, camera)
+    r, samples = _exposure_renders(drive, rig.intrinsics(size), T_wc, size, frame)
+    return r, drive.camera_view(_shade_exposure(samples, condition), frame, camera)
 
 
 def _write_mask(path: Path, mask: np.ndarray | None) -> None:
@@ -354,8 +402,6 @@ def write_vkitti2_scene(scene_dir: Path, drive: Drive, conditions: Sequence[str]
     """``SceneNN/{condition}/...`` for every condition (geometry rendered once a frame)."""
     import cv2
 
-    from orbsfm.synth.render import render, shade
-
     K = vkitti2_intrinsics(size)
     T_w_cam0 = camera_poses_odometry(drive)
     T_w_cam1 = T_w_cam0 @ rig.rigid(np.eye(3), np.array([rig.VKITTI2_BASELINE, 0.0, 0.0]))
@@ -378,10 +424,10 @@ def write_vkitti2_scene(scene_dir: Path, drive: Drive, conditions: Sequence[str]
             (c / "extrinsic.txt").write_text("\n".join(extr) + "\n")
             dirs[cond] = c
         for i in range(n):
-            r = render(drive.world_at(i), K, T_w_cam0[i], size[0], size[1])
+            r, samples = _exposure_renders(drive, K, T_w_cam0[i], size, i)
             mask = drive.dynamic(r)
             for cond, c in dirs.items():
-                rgb = drive.camera_view(shade(r, cond, drive.sun_shift(i)), i)
+                rgb = drive.camera_view(_shade_exposure(samples, cond), i)
                 _write_mask(c / "frames" / "dynamic" / "Camera_0" / f"dynamic_{i:05d}.png", mask)
                 cv2.imwrite(str(c / "frames" / "rgb" / "Camera_0" / f"rgb_{i:05d}.jpg"),
                             cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 95])
