@@ -15,6 +15,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from orbsfm.errors import InvalidValueError
@@ -27,18 +28,27 @@ SSIM_WEIGHT = 0.85
 L1_WEIGHT = 0.15
 
 
+def box_mean3(x: torch.Tensor) -> torch.Tensor:
+    """3x3 mean, stride 1, no padding: (B, C, H, W) -> (B, C, H - 2, W - 2).
+
+    A depthwise convolution with weights 1/9: the arithmetic of ``avg_pool2d(x, 3, 1)``
+    up to rounding, 5x faster on the CPU (docs/BENCHMARKS.md, "The SSIM window").
+    """
+    c = x.shape[1]
+    return F.conv2d(x, x.new_full((c, 1, 3, 3), 1.0 / 9.0), groups=c)
+
+
 class SSIM(nn.Module):
     """Per-pixel SSIM dissimilarity ``clamp((1 - SSIM) / 2, 0, 1)``.
 
-    3x3 average pooling over a 1-pixel reflection-padded input,
-    C1 = 0.01^2, C2 = 0.03^2 (monodepth2 / SC-SfMLearner).
+    3x3 mean (:func:`box_mean3`) over a 1-pixel reflection-padded input,
+    C1 = 0.01^2, C2 = 0.03^2 (monodepth2 / SC-SfMLearner, who pool with ``AvgPool2d(3, 1)``).
 
     forward(x (B, C, H, W), y (B, C, H, W)) -> (B, C, H, W) in [0, 1].
     """
 
     def __init__(self) -> None:
         super().__init__()
-        self.pool = nn.AvgPool2d(3, 1)
         self.refl = nn.ReflectionPad2d(1)
         self.C1 = 0.01**2
         self.C2 = 0.03**2
@@ -48,10 +58,11 @@ class SSIM(nn.Module):
         if y.shape != x.shape:
             raise InvalidValueError(f"y must have the shape of x {tuple(x.shape)} (B, C, H, W), got {tuple(y.shape)}")
         x, y = self.refl(x), self.refl(y)
-        mu_x, mu_y = self.pool(x), self.pool(y)
-        sigma_x = self.pool(x * x) - mu_x**2
-        sigma_y = self.pool(y * y) - mu_y**2
-        sigma_xy = self.pool(x * y) - mu_x * mu_y
+        # the five local means in one pass: E[x], E[y], E[x^2], E[y^2], E[xy]
+        mu_x, mu_y, xx, yy, xy = box_mean3(torch.cat([x, y, x * x, y * y, x * y], 1)).chunk(5, 1)
+        sigma_x = xx - mu_x**2
+        sigma_y = yy - mu_y**2
+        sigma_xy = xy - mu_x * mu_y
         n = (2 * mu_x * mu_y + self.C1) * (2 * sigma_xy + self.C2)
         d = (mu_x**2 + mu_y**2 + self.C1) * (sigma_x + sigma_y + self.C2)
         return torch.clamp((1 - n / d) / 2, 0, 1)
