@@ -7,13 +7,16 @@ scored, each with a turn and a full stop): a lower ATE (7-DoF)
 than the constant-velocity guess, the direction of travel (mostly straight
 ahead: more than 0.6 of each step, where the degenerate solutions of short
 runs travel 0.03-0.4 of it sideways or upwards), and the turn, its sign and
-its size within 25 %. One file a PoseNet (``test_learning_<posenet>.py``, marked
-``learning``: ``make test-fast`` skips them), so that pytest-xdist runs them on both
+its size within 25 %; over the three routes, a mean ATE at most half the guess's.
+One file a PoseNet (``test_learning_<posenet>.py``, marked ``learning``:
+``make test-fast`` skips them), so that pytest-xdist runs them on both
 workers; their stores are rendered once a session (``learning_stores`` in
 conftest.py). Training on the CPU is
 deterministic, so the numbers are those of ``benchmarks/learning_curve.py``
 and ``benchmarks/seed_spread.py`` at the same iteration and seed
-(docs/BENCHMARKS.md, "Learning in minutes").
+(docs/BENCHMARKS.md, "Learning in minutes"). The test trains the default's seed 0,
+which passes on both of PyTorch's CPU kernel paths; seeds 1 and 2 miss on some
+routes (docs/BENCHMARKS.md, "Reported once"): the test holds one seed, not the spread.
 """
 
 from __future__ import annotations
@@ -47,3 +50,6 @@ def check_a_default_run_learns(posenet: str, stores, tmp_path: Path) -> None:
         assert abs(s.turn_gt_deg) > 45, f"{s.name} should turn ({s.turn_gt_deg:.0f} deg)"
         assert s.turn_deg * s.turn_gt_deg > 0, f"{posenet} on {s.name}: turn {s.turn_deg:+.0f} vs {s.turn_gt_deg:+.0f}"
         assert s.turn_error <= 0.25, f"{posenet} on {s.name}: turn {s.turn_deg:+.0f} vs {s.turn_gt_deg:+.0f}"
+    # the issue's goal for the mean: seed 0 meets it on both kernel paths (0.22-0.43 measured, BENCHMARKS)
+    mean = sum(s.ate_ratio for s in scores) / len(scores)
+    assert mean <= 0.5, f"{posenet}: mean ATE / guess {mean:.2f} over the test routes"
