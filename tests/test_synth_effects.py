@@ -90,6 +90,19 @@ def test_a_shaken_route_has_six_degrees_of_freedom_and_the_warp_proof_holds(shak
         assert bad > err
 
 
+def _imu_poses_and_pykittis(drive, root):
+    """The drive's IMU poses relative to the first, from the drive and as pykitti reads them back
+    from the drive written under ``root``: two (N, 4, 4)."""
+    import pykitti
+
+    layouts.write_kitti_raw_calib(root / "2011_09_26", SIZE)
+    layouts.write_kitti_raw_drive(root / "2011_09_26" / "2011_09_26_drive_0001_sync", drive, SIZE, cameras=(2,))
+    data = pykitti.raw(str(root), "2011_09_26", "0001")
+    T_imu = layouts.imu_poses_world(drive)
+    ours = np.stack([np.linalg.inv(T_imu[0]) @ T for T in T_imu])
+    return ours, np.stack([np.linalg.inv(data.oxts[0].T_w_imu) @ o.T_w_imu for o in data.oxts])
+
+
 def test_oxts_packets_carry_the_pitch_and_roll(tmp_path):
     eff = Effects(suspension=2.0, heave=0.05, bump_every_m=2.0)
     drive = layouts.make_drive(11, 6, effects=eff)
@@ -97,14 +110,7 @@ def test_oxts_packets_carry_the_pitch_and_roll(tmp_path):
     assert np.abs(packets[:, 3]).max() > 1e-3 and np.abs(packets[:, 4]).max() > 1e-3  # roll, pitch
     assert np.abs(layouts.oxts_packets(layouts.make_drive(11, 6))[:, 3:5]).max() < 1e-9
     # and pykitti reads the drive's IMU trajectory back, shake included
-    import pykitti
-
-    layouts.write_kitti_raw_calib(tmp_path / "2011_09_26", SIZE)
-    layouts.write_kitti_raw_drive(tmp_path / "2011_09_26" / "2011_09_26_drive_0001_sync", drive, SIZE, cameras=(2,))
-    data = pykitti.raw(str(tmp_path), "2011_09_26", "0001")
-    T_imu = layouts.imu_poses_world(drive)
-    ours = np.stack([np.linalg.inv(T_imu[0]) @ T for T in T_imu])
-    theirs = np.stack([np.linalg.inv(data.oxts[0].T_w_imu) @ o.T_w_imu for o in data.oxts])
+    ours, theirs = _imu_poses_and_pykittis(drive, tmp_path)
     assert np.abs(ours - theirs).max() < 1e-6
     assert kitti_raw.read_drive(tmp_path, "2011_09_26_drive_0001", "02").poses.shape == (6, 4, 4)
 
@@ -326,17 +332,9 @@ def test_a_graded_route_changes_height_and_pitch_and_the_warp_proof_holds(graded
 
 
 def test_oxts_packets_carry_the_climb_and_pykitti_reads_it_back(tmp_path):
-    import pykitti
-
     packets = layouts.oxts_packets(layouts.make_drive(11, 30, effects=Effects(grade=0.08)))
     assert np.ptp(packets[:, 2]) > 0.05  # the altitude changes along the route
-    drive = layouts.make_drive(11, 6, effects=Effects(grade=0.08))
-    layouts.write_kitti_raw_calib(tmp_path / "2011_09_26", SIZE)
-    layouts.write_kitti_raw_drive(tmp_path / "2011_09_26" / "2011_09_26_drive_0001_sync", drive, SIZE, cameras=(2,))
-    data = pykitti.raw(str(tmp_path), "2011_09_26", "0001")
-    T_imu = layouts.imu_poses_world(drive)
-    ours = np.stack([np.linalg.inv(T_imu[0]) @ T for T in T_imu])
-    theirs = np.stack([np.linalg.inv(data.oxts[0].T_w_imu) @ o.T_w_imu for o in data.oxts])
+    ours, theirs = _imu_poses_and_pykittis(layouts.make_drive(11, 6, effects=Effects(grade=0.08)), tmp_path)
     assert np.abs(ours - theirs).max() < 1e-6
     assert np.abs(theirs[:, 2, 3]).max() > 1e-4  # pykitti's z (up) moves: the climb is in the packets
 
