@@ -50,8 +50,9 @@ all: $(STAMP)
 	$(BIN)/snakemake --report results/report.html
 
 # Two workers, one test file each at a time, the longest files first (tests/conftest.py):
-# the two learning runs and the end-to-end workflow start at once, the unit tests fill in. The SLURM test starts a one-node
-# cluster (tests/cluster/slurm_up.sh; root, apt-get) and runs the runner venv.
+# attention's learning run beside the SLURM file (which mostly waits on the cluster), then the
+# workflow and the other two learning runs; the unit tests fill in. The SLURM test starts a
+# one-node cluster (tests/cluster/slurm_up.sh; root, apt-get) and runs the runner venv.
 test: $(STAMP) $(SLURM_STAMP)
 	$(BIN)/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
 
