@@ -365,3 +365,23 @@ def test_motion_blur_averages_the_exposure_and_leaves_a_standing_camera_sharp():
                           layouts._render(blurred, T[stopped], SIZE, stopped)[1])
     with pytest.raises(InvalidValueError, match="shorter than a frame"):
         Effects(blur=0.1)
+
+
+# ---- lateral motion
+def test_lane_sway_moves_the_vehicle_across_its_lane_with_its_heading_and_not_while_stopped():
+    flat, swayed = layouts.make_drive(12, 100), layouts.make_drive(12, 100, effects=Effects(sway=0.3))
+    P, Q = flat.vehicle_to_world[:, :3, 3], swayed.vehicle_to_world[:, :3, 3]
+    right = flat.vehicle_to_world[:, :3, 0]
+    lateral = np.einsum("ij,ij->i", Q - P, right)
+    assert np.abs(Q - P - lateral[:, None] * right).max() < 1e-9  # only across the path
+    assert 0.1 < np.abs(lateral).max() <= 0.3 + 1e-12
+    # the heading follows the wander: the forward axis turns by atan(dd/ds)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))])
+    moving = np.flatnonzero(np.diff(s) > 0.3)
+    with np.errstate(divide="ignore", invalid="ignore"):  # the stop: no distance, no slope
+        slope = np.gradient(lateral, s)[moving]
+    fwd_f, fwd_s = flat.vehicle_to_world[moving, :3, 2], swayed.vehicle_to_world[moving, :3, 2]
+    turned = np.arcsin(np.einsum("ij,ij->i", np.cross(fwd_f, fwd_s), flat.vehicle_to_world[moving, :3, 1]))
+    assert np.abs(turned - np.arctan(slope)).max() < 2e-3
+    stopped = np.flatnonzero(flat.speed == 0)
+    assert np.array_equal(swayed.vehicle_to_world[stopped[0]], swayed.vehicle_to_world[stopped[-1]])

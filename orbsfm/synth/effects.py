@@ -19,6 +19,9 @@ index, so the ground truth knows it exactly:
   wall changes between frames, by the wall's orientation, not one gain for all;
 - ``low_texture``: a share of the buildings' walls painted plain, with almost no
   texture for the dense photometric loss to hold on to;
+- ``sway``: small lateral motion, metres: the vehicle wanders in its lane, a slow
+  sinusoid of the distance travelled (25-50 m wavelength), its heading following
+  the wander's slope;
 - ``blur``: motion blur, the camera's exposure time in seconds: each image is the
   mean of :data:`BLUR_SAMPLES` renders at times spread over the exposure, centred on
   the frame's time (the pose its ground truth gives), the camera moving between
@@ -62,6 +65,7 @@ class Effects:
             wall orientation changes from frame to frame, each differently.
         low_texture: the share of building walls painted a plain, almost uniform colour.
         grade: the steepest slope of the terrain, rise over run (0.06: 6 %).
+        sway: lateral wander in the lane, metres (amplitude).
         blur: exposure time, seconds (0.02: a fifth of the 0.1 s between frames at 10 Hz).
     """
 
@@ -74,6 +78,7 @@ class Effects:
     sun_drift: float = 0.0
     low_texture: float = 0.0
     grade: float = 0.0
+    sway: float = 0.0
     blur: float = 0.0
 
     def __post_init__(self) -> None:
@@ -186,6 +191,25 @@ def body_motion(effects: Effects, seed: int, position: np.ndarray) -> np.ndarray
         out[on, 1] += 0.6 * amp[1] * sizes[b, 1] * decay * np.sin(wave)
         out[on, 2] += 0.6 * amp[2] * abs(sizes[b, 2]) * decay * (1 - np.cos(wave)) * 0.5
     return out
+
+
+def lane_sway(effects: Effects, seed: int, traj):
+    """``traj`` (a :class:`~orbsfm.synth.scene.Trajectory`) wandering ``effects.sway`` metres
+    across its lane: ``d(s) = sway sin(2 pi s / lambda + phi)`` to the right of the path at
+    distance s, the heading turned by ``atan(dd/ds)``; the trajectory itself when off. A stopped
+    vehicle does not wander (s stands still)."""
+    from dataclasses import replace
+
+    if effects.sway == 0:
+        return traj
+    rng = _rng(seed, 5)
+    lam, phase = rng.uniform(25.0, 50.0), rng.uniform(0, 2 * np.pi)
+    pos, yaw = np.asarray(traj.position, dtype=np.float64), np.asarray(traj.yaw, dtype=np.float64)
+    s = _distance(pos)
+    k = 2 * np.pi / lam
+    d, slope = effects.sway * np.sin(k * s + phase), effects.sway * k * np.cos(k * s + phase)
+    right = np.stack([np.cos(yaw), -np.sin(yaw)], axis=1)
+    return replace(traj, position=pos + d[:, None] * right, yaw=yaw + np.arctan(slope))
 
 
 def body_transforms(motion: np.ndarray) -> np.ndarray:

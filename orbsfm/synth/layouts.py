@@ -30,7 +30,7 @@ import numpy as np
 from orbsfm.io.atomic import atomic_directory, write_text
 from orbsfm.synth import rig
 from orbsfm.synth.effects import (Effects, apply_photometric, body_motion, body_transforms, exposure_gains,
-                                  exposure_offsets, plain_walls)
+                                  exposure_offsets, lane_sway, plain_walls)
 from orbsfm.synth.terrain import grade_motion, make_terrain
 from orbsfm.synth.traffic import Traffic, dynamic_mask, make_traffic
 
@@ -150,7 +150,7 @@ def make_drive(seed: int, frames: int, *, stops: bool = True, effects: Effects |
 
     effects = effects or Effects()
     world = plain_walls(make_world(seed), effects, seed)
-    traj = make_route(world, seed, frames, fps=FPS, stops=stops)
+    traj = lane_sway(effects, seed, make_route(world, seed, frames, fps=FPS, stops=stops))
     T_wv = traj.vehicle_to_world()
     if effects.grade > 0:  # the vehicle rides the terrain: its height, pitch and roll
         world = replace(world, terrain=make_terrain(seed, effects.grade))

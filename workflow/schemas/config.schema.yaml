@@ -135,6 +135,7 @@ properties:
           sun_drift: {type: number, minimum: 0, description: "the sun's azimuth turning, degrees a second"}
           low_texture: {type: number, minimum: 0, maximum: 1, description: "share of building walls painted plain"}
           grade: {type: number, minimum: 0, maximum: 0.15, description: "steepest slope of a rolling terrain, rise over run"}
+          sway: {type: number, minimum: 0, description: "lateral wander in the lane, metres"}
           blur: {type: number, minimum: 0, exclusiveMaximum: 0.1, description: "motion blur: the exposure time, seconds"}
       kitti_raw:
         type: object
