@@ -243,6 +243,26 @@ def test_low_texture_paints_a_share_of_the_walls_plain():
     assert img.std(axis=(0, 1)).max() < 0.03 * 255 and w.textures[1].levels[0].std() > 5 * img.std()
 
 
+def test_repetitive_walls_repeat_one_tile_exactly_beside_the_plain_ones():
+    from orbsfm.errors import InvalidValueError
+    from orbsfm.synth.city import make_world
+    from orbsfm.synth.effects import plain_walls
+    from orbsfm.synth.scene import KIND_BUILDING
+
+    w = make_world(3)
+    plain_only = plain_walls(w, Effects(low_texture=0.3), 3)
+    both = plain_walls(w, Effects(low_texture=0.3, repetitive=0.4), 3)
+    walls = w.kind == KIND_BUILDING
+    plain, rep = both.side_tex == len(w.textures), both.side_tex == len(w.textures) + 1
+    assert np.array_equal(plain, plain_only.side_tex == len(w.textures))  # the plain walls stay where they were
+    assert abs(rep[walls].mean() - 0.4) < 0.1 and not (plain & rep).any() and not rep[~walls].any()
+    img = both.textures[-1].levels[0]
+    assert np.array_equal(img[:16, :16], img[16:32, 32:48])  # one 16-texel tile, repeated to the bit
+    assert img.astype(float).std() > 20  # a pattern with contrast, not a plain wall
+    with pytest.raises(InvalidValueError, match="at most 1"):
+        Effects(low_texture=0.6, repetitive=0.5)
+
+
 def test_evaluate_splits_the_rpe_by_the_stores_moving_vehicle_frames(busy, tmp_path, capsys):
     import json
 

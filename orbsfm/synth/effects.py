@@ -19,6 +19,8 @@ index, so the ground truth knows it exactly:
   wall changes between frames, by the wall's orientation, not one gain for all;
 - ``low_texture``: a share of the buildings' walls painted plain, with almost no
   texture for the dense photometric loss to hold on to;
+- ``repetitive``: a share of the buildings' walls covered with one tile repeated
+  exactly (a window grid with no noise), where matching features alias;
 - ``sway``: small lateral motion, metres: the vehicle wanders in its lane, a slow
   sinusoid of the distance travelled (25-50 m wavelength), its heading following
   the wander's slope;
@@ -64,6 +66,7 @@ class Effects:
         sun_drift: how fast the sun's azimuth turns, degrees a second: the light on each
             wall orientation changes from frame to frame, each differently.
         low_texture: the share of building walls painted a plain, almost uniform colour.
+        repetitive: the share of building walls covered with one exactly repeated tile.
         grade: the steepest slope of the terrain, rise over run (0.06: 6 %).
         sway: lateral wander in the lane, metres (amplitude).
         blur: exposure time, seconds (0.02: a fifth of the 0.1 s between frames at 10 Hz).
@@ -77,6 +80,7 @@ class Effects:
     traffic: int = 0
     sun_drift: float = 0.0
     low_texture: float = 0.0
+    repetitive: float = 0.0
     grade: float = 0.0
     sway: float = 0.0
     blur: float = 0.0
@@ -85,8 +89,12 @@ class Effects:
         for f in fields(self):
             if getattr(self, f.name) < 0:
                 raise InvalidValueError(f"synthetic.effects.{f.name} must be >= 0, got {getattr(self, f.name)}")
-        if self.low_texture > 1:
-            raise InvalidValueError(f"synthetic.effects.low_texture is a share in [0, 1], got {self.low_texture}")
+        for share in ("low_texture", "repetitive"):
+            if getattr(self, share) > 1:
+                raise InvalidValueError(f"synthetic.effects.{share} is a share in [0, 1], got {getattr(self, share)}")
+        if self.low_texture + self.repetitive > 1:
+            raise InvalidValueError("synthetic.effects.low_texture + repetitive is a share of the walls, at most 1, "
+                                    f"got {self.low_texture + self.repetitive}")
         if self.blur >= 1.0 / FPS:
             raise InvalidValueError(f"synthetic.effects.blur is an exposure time shorter than a frame "
                                     f"({1.0 / FPS} s), got {self.blur}")
@@ -229,19 +237,27 @@ def body_transforms(motion: np.ndarray) -> np.ndarray:
 
 def plain_walls(world, effects: Effects, seed: int):
     """``world`` with a share ``effects.low_texture`` of its buildings' walls (chosen by ``seed``)
-    painted one new, almost uniform texture (2 % noise); the world itself when off."""
+    painted one new, almost uniform texture (2 % noise), and a share ``effects.repetitive``
+    (other walls) covered with one exactly repeated tile; the world itself when both are off."""
     from dataclasses import replace
 
     from orbsfm.synth.scene import FACADE_TEXEL_M, KIND_BUILDING
-    from orbsfm.synth.textures import plain_texture
+    from orbsfm.synth.textures import plain_texture, repetitive_texture
 
-    if effects.low_texture == 0:
+    if effects.low_texture == 0 and effects.repetitive == 0:
         return world
     rng = _rng(seed, 4)
     walls = np.flatnonzero(world.kind == KIND_BUILDING)
-    chosen = walls[rng.random(len(walls)) < effects.low_texture]
-    side = world.side_tex.copy()
-    side[chosen] = len(world.textures)
-    tex = plain_texture(rng, 128, FACADE_TEXEL_M * 8, (0.72, 0.70, 0.66), 0.02, 16)
-    return replace(world, side_tex=side, textures=(*world.textures, tex))
-
+    draw = rng.random(len(walls))  # one draw a wall: the plain ones first, the repetitive next
+    side, textures = world.side_tex.copy(), list(world.textures)
+    for lo, hi, tex in ((0.0, effects.low_texture, None), (effects.low_texture,
+                                                           effects.low_texture + effects.repetitive, "rep")):
+        if hi <= lo:
+            continue
+        if tex is None:
+            texture = plain_texture(rng, 128, FACADE_TEXEL_M * 8, (0.72, 0.70, 0.66), 0.02, 16)
+        else:
+            texture = repetitive_texture(128, FACADE_TEXEL_M * 8, 16, (0.66, 0.62, 0.58))
+        side[walls[(draw >= lo) & (draw < hi)]] = len(textures)
+        textures.append(texture)
+    return replace(world, side_tex=side, textures=tuple(textures))

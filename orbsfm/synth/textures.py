@@ -406,6 +406,20 @@ def plain_texture(rng: np.random.Generator, size: int, texel_m: float, base: tup
     return _to_texture(np.clip(img, 0, 1), texel_m)
 
 
+def repetitive_texture(size: int, texel_m: float, period: int, base: tuple[float, float, float],
+                       contrast: float = 0.35) -> Texture:
+    """Square tiling texture of identical tiles, ``period`` texels a side, with no noise: a
+    bright square window in a dark frame repeated exactly, so that every tile looks like its
+    neighbours (the repetitive facades on which feature matching aliases)."""
+    if size % period:
+        raise ValueError(f"size {size} must be a multiple of the period {period}")
+    y, x = np.mgrid[0:size, 0:size] % period
+    inner = (x >= period // 4) & (x < period - period // 4) & (y >= period // 4) & (y < period - period // 4)
+    n = np.where(inner, contrast, -contrast).astype(np.float32)
+    img = np.asarray(base, np.float32)[None, None, :] * (1.0 + n)[:, :, None]
+    return _to_texture(np.clip(img, 0, 1), texel_m)
+
+
 def cloud_map(rng: np.random.Generator) -> np.ndarray:
     """(128, 512) float32 soft cloud density in [0, 1], periodic in azimuth."""
     h, w = 128, 512

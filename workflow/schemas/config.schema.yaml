@@ -134,6 +134,7 @@ properties:
           traffic: {type: integer, minimum: 0, description: "vehicles that drive per route, with a dynamic mask per frame"}
           sun_drift: {type: number, minimum: 0, description: "the sun's azimuth turning, degrees a second"}
           low_texture: {type: number, minimum: 0, maximum: 1, description: "share of building walls painted plain"}
+          repetitive: {type: number, minimum: 0, maximum: 1, description: "share of building walls with one tile repeated exactly"}
           grade: {type: number, minimum: 0, maximum: 0.15, description: "steepest slope of a rolling terrain, rise over run"}
           sway: {type: number, minimum: 0, description: "lateral wander in the lane, metres"}
           blur: {type: number, minimum: 0, exclusiveMaximum: 0.1, description: "motion blur: the exposure time, seconds"}
