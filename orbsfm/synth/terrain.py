@@ -96,7 +96,8 @@ class Terrain:
 
         Every ground point lies in the band ``|y| <= max_height``; each ray is
         marched through its part of the band (up to :data:`MAX_RANGE_M` away) in
-        steps of at most :data:`MARCH_M` across the ground, and the first step that ends below the ground is bisected.
+        steps of at most :data:`MARCH_M` across the ground, and the first step
+        that ends below the ground is bisected.
 
         Args:
             cam: (3,) camera centre in the world, above the ground under it.
