@@ -368,18 +368,18 @@ def test_motion_blur_averages_the_exposure_and_leaves_a_standing_camera_sharp():
     T = layouts.camera_poses_odometry(sharp)
     assert len(sharp.exposure(T[5], 5)) == 1 and np.array_equal(sharp.exposure(T[5], 5)[0][1], T[5])
     offsets = exposure_offsets(blurred.effects)
-    assert len(offsets) == BLUR_SAMPLES and offsets[BLUR_SAMPLES // 2] == 0 and np.ptp(offsets) == pytest.approx(0.04)
+    assert len(offsets) == BLUR_SAMPLES and offsets[BLUR_SAMPLES // 2] == 0 and np.ptp(offsets) == pytest.approx(0.05 * (BLUR_SAMPLES - 1) / BLUR_SAMPLES)
     moving = 5 + int(np.argmax(sharp.speed[5:] > 3.0))  # inside the route: no end to hold the camera
     samples = blurred.exposure(T[moving], moving)
     assert np.array_equal(samples[BLUR_SAMPLES // 2][1], T[moving])  # the frame's own pose: the truth's
     centres = np.array([s[1][:3, 3] for s in samples])
     travelled = np.linalg.norm(centres[-1] - centres[0])
-    assert travelled == pytest.approx(sharp.speed[moving] * 0.04, rel=0.1)  # the camera moves during the exposure
+    assert travelled == pytest.approx(sharp.speed[moving] * np.ptp(offsets), rel=0.1)  # the camera moves during the exposure
     ra, a = layouts._render(sharp, T[moving], SIZE, moving)
     rb, b = layouts._render(blurred, T[moving], SIZE, moving)
     assert np.array_equal(ra.depth, rb.depth)  # depth and masks: the frame's own time
     grad = [np.abs(np.diff(x.astype(float), axis=1)).mean() for x in (a, b)]
-    assert grad[1] < 0.99 * grad[0]  # blurred: less fine detail (2 % at 5 cm a sample)
+    assert grad[1] < 0.99 * grad[0]  # blurred: less fine detail (the exposure spans 3.3 cm of travel a sample)
     stopped = int(np.flatnonzero(sharp.speed < 1e-9)[2])  # a full stop: nothing moves, nothing blurs
     assert np.array_equal(layouts._render(sharp, T[stopped], SIZE, stopped)[1],
                           layouts._render(blurred, T[stopped], SIZE, stopped)[1])

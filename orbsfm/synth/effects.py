@@ -48,7 +48,7 @@ import numpy as np
 from orbsfm.errors import InvalidValueError
 
 FPS = 10.0
-BLUR_SAMPLES = 5
+BLUR_SAMPLES = 3
 """Renders averaged into a motion-blurred image."""
 
 

@@ -156,10 +156,7 @@ def render(world: World, K: np.ndarray, T_wc: np.ndarray, width: int, height: in
     face = np.full((H, W), -1, dtype=np.int32)  # -1 sky, 0 ground, 8 * (box + 1) + local face
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         if world.terrain is not None:
-            tg = world.terrain.intersect(cam, D)
-            g = np.isfinite(tg)
-            np.copyto(depth, tg, where=g)
-            face[g] = 0
+            pass  # after the boxes: no ray is marched past the box it hits
         elif cam[1] < 0.0:
             tg = np.float32(-cam[1]) / D[1]
             g = D[1] > 1e-7
@@ -192,6 +189,11 @@ def render(world: World, K: np.ndarray, T_wc: np.ndarray, width: int, height: in
                 m &= (pcc >= b[ax_c] - EDGE_EPS_M) & (pcc <= b[ax_c + 3] + EDGE_EPS_M)
                 np.copyto(dview, t, where=m)
                 face[v0 : v1 + 1, u0 : u1 + 1][m] = 8 * (int(bi) + 1) + local
+        if world.terrain is not None:
+            tg = world.terrain.intersect(cam, D, t_max=depth)
+            g = tg < depth
+            np.copyto(depth, tg, where=g)
+            face[g] = 0
     albedo, ncls, ray_up, cloud = _texture(world, K, cam, D, depth, face)
     box = np.where(face > 0, (face >> 3) - 1, -1).astype(np.int32)
     return Render(albedo=albedo, depth=depth, normal_class=ncls, ray_up=ray_up, cloud=cloud, box=box)

@@ -34,7 +34,8 @@ MARCH_M = 5.0
 """Longest step across the ground of the march along a ray (a twelfth of the shortest wave)."""
 MAX_RANGE_M = 250.0
 """No ground hit beyond this distance across the ground (the sky is drawn there; boxes end at 200 m)."""
-BISECTIONS = 22
+BISECTIONS = 10
+"""Halvings of the march step that holds a hit (5 m / 1024 across the ground), then one false-position step."""
 
 
 @dataclass(frozen=True)
@@ -91,17 +92,19 @@ class Terrain:
         b[:, 4] = np.maximum(b[:, 4] - h, self.max_height + 0.01)
         return b
 
-    def intersect(self, cam: np.ndarray, D: list[np.ndarray]) -> np.ndarray:
+    def intersect(self, cam: np.ndarray, D: list[np.ndarray], t_max: np.ndarray | None = None) -> np.ndarray:
         """Ray parameter t of each ray's first ground hit, ``inf`` where it has none.
 
         Every ground point lies in the band ``|y| <= max_height``; each ray is
         marched through its part of the band (up to :data:`MAX_RANGE_M` away) in
         steps of at most :data:`MARCH_M` across the ground, and the first step
-        that ends below the ground is bisected.
+        that ends below the ground is bisected, then the hit is interpolated in its last bracket.
 
         Args:
             cam: (3,) camera centre in the world, above the ground under it.
             D: world ray directions, three (H, W) arrays (camera z = 1, so t is the z-depth).
+            t_max: (H, W), optional: no hit is looked for beyond it (the depth of a box the
+                ray hits first), so that those rays are marched only up to the box.
 
         Returns:
             (H, W) float32.
@@ -116,13 +119,18 @@ class Terrain:
         inside = abs(cam[1]) <= A
         t_lo = np.maximum(np.where(inside, 0.0, enter), 0.0)
         t_hi = np.minimum(leave, MAX_RANGE_M / np.maximum(flat, 1e-9))
+        if t_max is not None:
+            t_hi = np.minimum(t_hi, t_max.astype(np.float64).ravel())
         if not inside:  # from above the band only rays that point down reach it
             t_hi = np.where(dy > 0, t_hi, -np.inf)
         todo = np.flatnonzero(t_hi > t_lo)
         step = MARCH_M / np.maximum(flat[todo], 1e-9)
 
-        def below(idx: np.ndarray, t: np.ndarray) -> np.ndarray:  # the point at t is under the ground
-            return cam[1] + t * dy[idx] + self.height(cam[0] + t * dx[idx], cam[2] + t * dz[idx]) >= 0
+        def under(idx: np.ndarray, t: np.ndarray) -> np.ndarray:  # >= 0: the point at t is under the ground
+            return cam[1] + t * dy[idx] + self.height(cam[0] + t * dx[idx], cam[2] + t * dz[idx])
+
+        def below(idx: np.ndarray, t: np.ndarray) -> np.ndarray:
+            return under(idx, t) >= 0
 
         idx, prev = todo, t_lo[todo]
         found_idx, found_lo, found_hi = [], [], []
@@ -137,12 +145,17 @@ class Terrain:
         idx = np.concatenate(found_idx) if found_idx else np.empty(0, dtype=np.int64)
         lo = np.concatenate(found_lo) if found_lo else np.empty(0)
         hi = np.concatenate(found_hi) if found_hi else np.empty(0)
+        f_lo, f_hi = under(idx, lo), under(idx, hi)
         for _ in range(BISECTIONS):
             mid = 0.5 * (lo + hi)
-            under = below(idx, mid)
-            hi = np.where(under, mid, hi)
-            lo = np.where(under, lo, mid)
-        out[idx] = 0.5 * (lo + hi)
+            f_mid = under(idx, mid)
+            sink = f_mid >= 0
+            hi, f_hi = np.where(sink, mid, hi), np.where(sink, f_mid, f_hi)
+            lo, f_lo = np.where(sink, lo, mid), np.where(sink, f_lo, f_mid)
+        # one false-position step in the last bracket (a few mm across, where the ground is a plane
+        # to 1e-8 m): the crossing of the line through its two ends
+        w = np.divide(-f_lo, f_hi - f_lo, out=np.full_like(lo, 0.5), where=f_hi > f_lo)
+        out[idx] = lo + np.clip(w, 0.0, 1.0) * (hi - lo)
         return out.reshape(D[0].shape).astype(np.float32)
 
 
