@@ -379,7 +379,7 @@ def test_motion_blur_averages_the_exposure_and_leaves_a_standing_camera_sharp():
     rb, b = layouts._render(blurred, T[moving], SIZE, moving)
     assert np.array_equal(ra.depth, rb.depth)  # depth and masks: the frame's own time
     grad = [np.abs(np.diff(x.astype(float), axis=1)).mean() for x in (a, b)]
-    assert grad[1] < 0.99 * grad[0]  # blurred: less fine detail (the exposure spans 3.3 cm of travel a sample)
+    assert grad[1] < 0.99 * grad[0]  # blurred: less fine detail (the camera moves during the exposure)
     stopped = int(np.flatnonzero(sharp.speed < 1e-9)[2])  # a full stop: nothing moves, nothing blurs
     assert np.array_equal(layouts._render(sharp, T[stopped], SIZE, stopped)[1],
                           layouts._render(blurred, T[stopped], SIZE, stopped)[1])

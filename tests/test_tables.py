@@ -339,3 +339,27 @@ def test_seed_names_and_repeats_are_refused():
         validate_config(cfg, base_dir=REPO)
     assert "training.seeds: [0, 1, 1] names a seed twice" in str(e.value)
     assert "training.runs.x-seed2: with training.seeds, '-seed' in a run name is kept" in str(e.value)
+
+
+def test_the_claims_split_each_methods_rpe_by_moving_vehicles_in_view(tmp_path):
+    spec = _seeded_spec(tmp_path)
+    assert "Moving vehicles" not in to_markdown(build_table(spec), None, synthetic=True)  # no split: no line
+    # attention without SOA: 0.2 m with vehicles in view, 0.1 m without, on every seed and route except
+    # one (0.3 against 0.1): ratios 2, 2, 2, 3 (2.25 ± 0.5); the baseline: 0.1 against 0.1 everywhere
+    for c in spec["cells"]:
+        if c.get("adaptation") != "none":
+            continue
+        path = Path(c["metrics"])
+        m = json.loads(path.read_text())
+        odd = c["base_run"] == "attention" and c["seed"] == 1 and c["sequence"] == "01"
+        on = 0.1 if c["base_run"] == "baseline" else (0.3 if odd else 0.2)
+        m["dynamic_split"] = {"share_threshold": 0.005, "pairs": [10, 89], "rpe_trans_m": [on, 0.1],
+                              "rpe_rot_deg": [0.5, 0.2]}
+        path.write_text(json.dumps(m))
+    claims = to_markdown(build_table(spec), None, synthetic=True).split("## The paper's claims")[1]
+    assert "cover at least 0.5% of the pair's first frame" in claims
+    assert ("- **Moving vehicles, attention**: RPE 0.2250 ± 0.0500 m on the frame pairs with vehicles that drive "
+            "in view (40 pairs) against 0.1000 ± 0.0000 m on the others; ratio 2.25 ± 0.50 (n = 4: 2 seeds x "
+            "2 routes): larger with vehicles in view, by more than the spread.") in claims
+    assert "ratio 1.00 ± 0.00 (n = 4: 2 seeds x 2 routes): within the spread of equal." in claims
+    assert "Moving vehicles, attention+soa" not in claims  # its files hold no split

@@ -141,6 +141,7 @@ def build_table(spec: TableSpec | Mapping[str, Any], graph: ProvenanceGraph | No
                    seed=facts.get("seed", cell.get("seed")), code_version=facts.get("code_version"))
         # what the claims read (not CSV columns): the configured run, its adaptation and SOA steps
         row.update({k: cell.get(k) for k in ("base_run", "posenet", "adaptation", "soa_steps", "kind")})
+        row["dynamic_split"] = m.get("dynamic_split")  # RPE with and without moving vehicles in view
         rows.append(row)
     return Table(spec.name, rows, row_keys, col_keys, dict(spec.protocol))
 

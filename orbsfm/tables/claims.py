@@ -9,6 +9,10 @@
   BatchNorm-only control: train-mode batch statistics, one look) splits SOA's gain
   into what the statistics give and what the steps add.
 
+Where the route's prepared store marks moving vehicles (synthetic traffic), a third
+part says where each method's errors come from: the RPE of the frame pairs with
+vehicles that drive in view against the other pairs of the same prediction.
+
 A difference is called real only where it exceeds the spread: the larger of the two
 standard deviations (ORB), or the ratio's own standard deviation around 1 (SOA).
 """
@@ -134,11 +138,58 @@ def soa_claims(table: Table) -> list[str]:
     return lines
 
 
+def dynamic_claims(table: Table) -> list[str]:
+    """An opening line, then one per method (run and adaptation) whose metric files split the RPE
+    by moving vehicles in view (no such file: no line at all): the translational RPE of the pairs
+    with them and without, each over the seeds x routes, and their ratio paired within each
+    prediction."""
+    split: dict[tuple[str, str], dict[tuple, tuple[float, float, int]]] = defaultdict(dict)
+    cols = table.col_keys
+    shares = set()
+    for r in table.rows:
+        d = r.get("dynamic_split")
+        if r.get("kind") != "model" or r.get("base_run") is None or not d:
+            continue
+        on, off = d["rpe_trans_m"]
+        if on is None or off is None or off <= 0:
+            continue
+        split[(r["base_run"], r.get("adaptation") or "none")][(r.get("seed"), tuple(r[k] for k in cols))] = (
+            on, off, d["pairs"][0])
+        shares.add(d.get("share_threshold"))
+    if not split:
+        return []
+    share = " or ".join(f"{v:.1%}" for v in sorted(x for x in shares if x is not None)) or "a share"
+    lines = ["Where the errors come from: the translational RPE (one frame to the next, after the table's "
+             f"alignment) of each prediction, split by whether vehicles that drive cover at least {share} of "
+             "the pair's first frame (the prepared store's dynamic mask); the ratio is paired within each "
+             "prediction.", ""]
+    for (run, adaptation), cells in split.items():
+        on = _spread([v[0] for v in cells.values()])
+        off = _spread([v[1] for v in cells.values()])
+        ratio = _spread([v[0] / v[1] for v in cells.values()])
+        assert on is not None and off is not None and ratio is not None
+        seeds, routes = len({k[0] for k in cells}), len({k[1] for k in cells})
+        if ratio.n == 1:
+            how = "one value: no spread to compare with"
+        elif abs(ratio.mean - 1) > ratio.std:
+            how = ("larger" if ratio.mean > 1 else "smaller") + " with vehicles in view, by more than the spread"
+        else:
+            how = "within the spread of equal"
+        label = run if adaptation == "none" else f"{run}+{adaptation}"
+        lines.append(f"- **Moving vehicles, {label}**: RPE {on.text(4)} m on the frame pairs with vehicles that "
+                     f"drive in view ({sum(v[2] for v in cells.values())} pairs) against {off.text(4)} m on the "
+                     f"others; ratio {ratio.text(2)} ({_n_text(ratio.n, seeds, routes)}): {how}.")
+    return lines
+
+
 def claims_section(table: Table) -> list[str]:
     """The section "The paper's claims" of a table's Markdown (empty if the table holds none)."""
     guess = any(r.get("kind") == "constant_velocity" for r in table.rows)
     unit = "ATE / the guess's ATE" if guess else "ATE (m)"
     lines = orb_claims(table, unit) + soa_claims(table)
+    movers = dynamic_claims(table)
+    if movers:
+        lines += ["", *movers]
     if not lines:
         return []
     return ["## The paper's claims, as this table measures them", "",
