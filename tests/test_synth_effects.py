@@ -380,6 +380,31 @@ def test_motion_blur_averages_the_exposure_and_leaves_a_standing_camera_sharp():
     assert np.array_equal(ra.depth, rb.depth)  # depth and masks: the frame's own time
     grad = [np.abs(np.diff(x.astype(float), axis=1)).mean() for x in (a, b)]
     assert grad[1] < 0.99 * grad[0]  # blurred: less fine detail (the camera moves during the exposure)
+    # each time of the exposure against its own render (exact): the frame's image moved with the
+    # true 3-D motion is closer to it than the frame's image as it stands, at the stored scale
+    import cv2
+
+    from orbsfm.synth.render import render, shade
+
+    K = layouts.rig.intrinsics(SIZE)
+    world = blurred.world_at(moving)
+    r0 = render(world, K, T[moving], *SIZE)
+    sharp_rgb = shade(r0, "clone", 0.0)
+    small = lambda x: cv2.resize(x.astype(np.float32), (SIZE[0] // 4, SIZE[1] // 4), interpolation=cv2.INTER_AREA)
+    for w, T_s, sun in (samples[0], samples[-1]):
+        exact = small(shade(render(w, K, T_s, *SIZE), "clone", sun))
+        moved = small(layouts._sample_view(sharp_rgb, r0, K, T[moving], world, w, T_s))
+        assert np.abs(moved - exact).mean() < 0.7 * np.abs(small(sharp_rgb) - exact).mean()
+    # vehicles that drive carry their pixels: on them the moved image is 3x closer than the frame's
+    busy = layouts.make_drive(12, 60, effects=Effects(blur=0.05, traffic=4))
+    world = busy.world_at(moving + 8)
+    r0 = render(world, K, T[moving + 8], *SIZE)
+    sharp_rgb, on = shade(r0, "clone", 0.0), busy.dynamic(r0) > 0
+    assert on.sum() > 1000
+    for w, T_s, sun in busy.exposure(T[moving + 8], moving + 8)[::2]:
+        exact = shade(render(w, K, T_s, *SIZE), "clone", sun).astype(float)
+        moved = layouts._sample_view(sharp_rgb, r0, K, T[moving + 8], world, w, T_s).astype(float)
+        assert np.abs(moved - exact)[on].mean() < np.abs(sharp_rgb - exact)[on].mean() / 3
     stopped = int(np.flatnonzero(sharp.speed < 1e-9)[2])  # a full stop: nothing moves, nothing blurs
     assert np.array_equal(layouts._render(sharp, T[stopped], SIZE, stopped)[1],
                           layouts._render(blurred, T[stopped], SIZE, stopped)[1])

@@ -25,9 +25,11 @@ index, so the ground truth knows it exactly:
   sinusoid of the distance travelled (25-50 m wavelength), its heading following
   the wander's slope;
 - ``blur``: motion blur, the camera's exposure time in seconds: each image is the
-  mean of :data:`BLUR_SAMPLES` renders at times spread over the exposure, centred on
-  the frame's time (the pose its ground truth gives), the camera moving between
-  them along the route and the vehicles that drive moving too;
+  mean of :data:`BLUR_SAMPLES` views at times spread over the exposure, centred on the
+  frame's time (the pose its ground truth gives). Each view is the frame's own render
+  moved with the true 3-D motion of every pixel's point (the camera carried along the
+  route, the vehicles that drive moving too; a velocity-buffer blur,
+  :func:`orbsfm.synth.layouts._sample_view`), one render a frame;
 - ``grade``: a ground that rises and falls (:mod:`orbsfm.synth.terrain`), slopes up
   to ``grade`` (rise over run): the vehicle climbs and descends, pitching and rolling
   with the road, so its height changes over a route.
@@ -49,7 +51,7 @@ from orbsfm.errors import InvalidValueError
 
 FPS = 10.0
 BLUR_SAMPLES = 3
-"""Renders averaged into a motion-blurred image."""
+"""Views averaged into a motion-blurred image (odd: the middle one is the frame's own time)."""
 
 
 @dataclass(frozen=True)

@@ -164,30 +164,71 @@ def make_drive(seed: int, frames: int, *, stops: bool = True, effects: Effects |
                  gains=exposure_gains(effects, seed, frames) if effects.exposure > 0 else None, traffic=traffic)
 
 
-def _exposure_renders(drive: Drive, K: np.ndarray, T_wc: np.ndarray, size: tuple[int, int], frame: int
-                      ) -> tuple[object, list[tuple[object, float]]]:
-    """The frame's own render (its depth and dynamic mask) and every (render, sun shift) of
-    its exposure (:meth:`Drive.exposure`: the frame's alone without blur)."""
+def _frame_render(drive: Drive, K: np.ndarray, T_wc: np.ndarray, size: tuple[int, int], frame: int):
+    """The frame's render (its depth and dynamic mask) and what :func:`_shade_exposure` needs."""
     from orbsfm.synth.render import render
 
-    samples = [(render(world, K, T, size[0], size[1]), sun) for world, T, sun in drive.exposure(T_wc, frame)]
-    return samples[len(samples) // 2][0], samples
+    world = drive.world_at(frame)
+    return render(world, K, T_wc, size[0], size[1]), (drive, K, T_wc, frame, world)
 
 
-def _shade_exposure(samples: list[tuple[object, float]], condition: str) -> np.ndarray:
-    """(H, W, 3) uint8: the lit render, or the mean of the exposure's lit renders (rounded)."""
+def _shade_exposure(r, how: tuple, condition: str) -> np.ndarray:
+    """(H, W, 3) uint8: the lit render, motion-blurred over the exposure with ``effects.blur``."""
     from orbsfm.synth.render import shade
 
-    if len(samples) == 1:
-        return shade(samples[0][0], condition, samples[0][1])
-    acc = sum(shade(r, condition, sun).astype(np.float32) for r, sun in samples)
+    drive, K, T_wc, frame, world = how
+    rgb = shade(r, condition, drive.sun_shift(frame))
+    if drive.effects.blur <= 0:
+        return rgb
+    return _motion_blur(rgb, r, K, T_wc, world, drive.exposure(T_wc, frame))
+
+
+def _motion_blur(rgb: np.ndarray, r, K: np.ndarray, T_wc: np.ndarray, world, samples: list) -> np.ndarray:
+    """(H, W, 3) uint8: the mean over the exposure's ``samples`` ((world, camera-to-world, sun) of
+    :meth:`Drive.exposure`) of :func:`_sample_view`, the frame's own time taken as it is."""
+    acc = np.zeros(rgb.shape, np.float32)
+    for w, T, _sun in samples:
+        acc += rgb if T is T_wc else _sample_view(rgb, r, K, T_wc, world, w, T).astype(np.float32)
     return np.clip(np.rint(acc / np.float32(len(samples))), 0, 255).astype(np.uint8)
+
+
+def _sample_view(rgb: np.ndarray, r, K: np.ndarray, T_wc: np.ndarray, world, w, T: np.ndarray) -> np.ndarray:
+    """(H, W, 3) uint8: the frame's image ``rgb`` (render ``r``, camera ``T_wc``, ``world``) as the
+    camera ``T`` sees it at another time of the exposure, when the world is ``w``.
+
+    A velocity-buffer blur's sample, written by hand (no library moves an image along a known
+    3-D motion): the point each pixel shows is placed in the world from the frame's depth,
+    moved with the box it lies on (a vehicle that drives; ground, walls and sky stay), and
+    projected into ``T``; the sky is a direction, so only the camera's rotation moves it. The
+    image is then gathered from ``rgb`` against that motion (exact to first order: the motion
+    in an exposure is a few pixels at most). One render and a remap a sample, where rendering
+    each sample costs a render (and the light stays the frame's).
+    """
+    import cv2
+
+    H, W = r.depth.shape
+    R0, c0 = T_wc[:3, :3], T_wc[:3, 3]
+    u, v = np.meshgrid(np.arange(W, dtype=np.float64), np.arange(H, dtype=np.float64))
+    rays = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones_like(u)], axis=-1) @ R0.T
+    sky = ~np.isfinite(r.depth)
+    P = c0 + rays * np.where(sky, 0.0, r.depth.astype(np.float64))[..., None]  # world points (sky: unused)
+    if w is not world and r.box is not None:  # vehicles that drive carry their pixels along
+        start, moved = world.seated_boxes(), w.seated_boxes()
+        shift = 0.5 * ((moved[:, :3] + moved[:, 3:]) - (start[:, :3] + start[:, 3:]))
+        on = r.box >= 0
+        P[on] += shift[r.box[on]]
+    cam = np.where(sky[..., None], rays, P - T[:3, 3]) @ T[:3, :3]  # in the camera at the sample's time
+    zc = np.maximum(cam[..., 2], 1e-6)
+    # the point at pixel p is at p + f at the sample's time, so its image at p is the frame's at p - f
+    mx = (2 * u - (K[0, 0] * cam[..., 0] / zc + K[0, 2])).astype(np.float32)
+    my = (2 * v - (K[1, 1] * cam[..., 1] / zc + K[1, 2])).astype(np.float32)
+    return cv2.remap(rgb, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
 
 def _render(drive: Drive, T_wc: np.ndarray, size: tuple[int, int], frame: int, camera: int = 0,
             condition: str = "clone"):
-    r, samples = _exposure_renders(drive, rig.intrinsics(size), T_wc, size, frame)
-    return r, drive.camera_view(_shade_exposure(samples, condition), frame, camera)
+    r, how = _frame_render(drive, rig.intrinsics(size), T_wc, size, frame)
+    return r, drive.camera_view(_shade_exposure(r, how, condition), frame, camera)
 
 
 def _write_mask(path: Path, mask: np.ndarray | None) -> None:
@@ -424,10 +465,10 @@ def write_vkitti2_scene(scene_dir: Path, drive: Drive, conditions: Sequence[str]
             (c / "extrinsic.txt").write_text("\n".join(extr) + "\n")
             dirs[cond] = c
         for i in range(n):
-            r, samples = _exposure_renders(drive, K, T_w_cam0[i], size, i)
+            r, how = _frame_render(drive, K, T_w_cam0[i], size, i)
             mask = drive.dynamic(r)
             for cond, c in dirs.items():
-                rgb = drive.camera_view(_shade_exposure(samples, cond), i)
+                rgb = drive.camera_view(_shade_exposure(r, how, cond), i)
                 _write_mask(c / "frames" / "dynamic" / "Camera_0" / f"dynamic_{i:05d}.png", mask)
                 cv2.imwrite(str(c / "frames" / "rgb" / "Camera_0" / f"rgb_{i:05d}.jpg"),
                             cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 95])
