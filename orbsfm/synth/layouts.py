@@ -187,12 +187,24 @@ def _motion_blur(rgb: np.ndarray, r, K: np.ndarray, T_wc: np.ndarray, world, sam
     """(H, W, 3) uint8: the mean over the exposure's ``samples`` ((world, camera-to-world, sun) of
     :meth:`Drive.exposure`) of :func:`_sample_view`, the frame's own time taken as it is."""
     acc = np.zeros(rgb.shape, np.float32)
+    points = _frame_points(r, K, T_wc)
     for w, T, _sun in samples:
-        acc += rgb if T is T_wc else _sample_view(rgb, r, K, T_wc, world, w, T).astype(np.float32)
+        acc += rgb if T is T_wc else _sample_view(rgb, r, K, T_wc, world, w, T, points).astype(np.float32)
     return np.clip(np.rint(acc / np.float32(len(samples))), 0, 255).astype(np.uint8)
 
 
-def _sample_view(rgb: np.ndarray, r, K: np.ndarray, T_wc: np.ndarray, world, w, T: np.ndarray) -> np.ndarray:
+def _frame_points(r, K: np.ndarray, T_wc: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Pixel grids u, v (H, W), world rays (H, W, 3) at camera z = 1, the sky (H, W) and each
+    pixel's world point (H, W, 3; the sky's unused) of render ``r`` from camera ``T_wc``."""
+    H, W = r.depth.shape
+    u, v = np.meshgrid(np.arange(W, dtype=np.float64), np.arange(H, dtype=np.float64))
+    rays = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones_like(u)], axis=-1) @ T_wc[:3, :3].T
+    sky = ~np.isfinite(r.depth)
+    return u, v, rays, sky, T_wc[:3, 3] + rays * np.where(sky, 0.0, r.depth.astype(np.float64))[..., None]
+
+
+def _sample_view(rgb: np.ndarray, r, K: np.ndarray, T_wc: np.ndarray, world, w, T: np.ndarray,
+                 points: tuple[np.ndarray, ...] | None = None) -> np.ndarray:
     """(H, W, 3) uint8: the frame's image ``rgb`` (render ``r``, camera ``T_wc``, ``world``) as the
     camera ``T`` sees it at another time of the exposure, when the world is ``w``.
 
@@ -202,17 +214,14 @@ def _sample_view(rgb: np.ndarray, r, K: np.ndarray, T_wc: np.ndarray, world, w, 
     projected into ``T``; the sky is a direction, so only the camera's rotation moves it. The
     image is then gathered from ``rgb`` against that motion (exact to first order: the motion
     in an exposure is a few pixels at most). One render and a remap a sample, where rendering
-    each sample costs a render (and the light stays the frame's).
+    each sample costs a render (and the light stays the frame's). ``points``:
+    :func:`_frame_points` of the frame, when already made.
     """
     import cv2
 
-    H, W = r.depth.shape
-    R0, c0 = T_wc[:3, :3], T_wc[:3, 3]
-    u, v = np.meshgrid(np.arange(W, dtype=np.float64), np.arange(H, dtype=np.float64))
-    rays = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones_like(u)], axis=-1) @ R0.T
-    sky = ~np.isfinite(r.depth)
-    P = c0 + rays * np.where(sky, 0.0, r.depth.astype(np.float64))[..., None]  # world points (sky: unused)
+    u, v, rays, sky, P = points or _frame_points(r, K, T_wc)
     if w is not world and r.box is not None:  # vehicles that drive carry their pixels along
+        P = P.copy()
         start, moved = world.seated_boxes(), w.seated_boxes()
         shift = 0.5 * ((moved[:, :3] + moved[:, 3:]) - (start[:, :3] + start[:, 3:]))
         on = r.box >= 0

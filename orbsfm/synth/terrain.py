@@ -97,7 +97,8 @@ class Terrain:
 
         Every ground point lies in the band ``|y| <= max_height``; each ray is
         marched through its part of the band (up to :data:`MAX_RANGE_M` away) in
-        steps of at most :data:`MARCH_M` across the ground, and the first step
+        steps of :data:`MARCH_M` across the ground, or longer where its height above the
+        ground shows that no slope can reach it sooner, and the first step
         that ends below the ground is bisected, then the hit is interpolated in its last bracket.
 
         Args:
@@ -129,19 +130,21 @@ class Terrain:
         def under(idx: np.ndarray, t: np.ndarray) -> np.ndarray:  # >= 0: the point at t is under the ground
             return cam[1] + t * dy[idx] + self.height(cam[0] + t * dx[idx], cam[2] + t * dz[idx])
 
-        def below(idx: np.ndarray, t: np.ndarray) -> np.ndarray:
-            return under(idx, t) >= 0
-
+        # the ground can rise towards a ray by at most max_slope across the ground: a ray at a gap g
+        # above it cannot meet it within g / (dy + max_slope * flat), a longer step where it is high
+        closing = dy + self.max_slope * flat
         idx, prev = todo, t_lo[todo]
         found_idx, found_lo, found_hi = [], [], []
         while len(idx):
             t = np.minimum(prev + step, t_hi[idx])
-            hit = below(idx, t)
+            f = under(idx, t)
+            hit = f >= 0
             found_idx.append(idx[hit])
             found_lo.append(prev[hit])
             found_hi.append(t[hit])
-            go = ~hit & (t < t_hi[idx])
-            idx, prev, step = idx[go], t[go], step[go]
+            go = ~hit & (t < t_hi[idx]) & (closing[idx] > 0)  # a ray that climbs faster than any slope is free
+            idx, prev, f = idx[go], t[go], f[go]
+            step = np.maximum(MARCH_M / np.maximum(flat[idx], 1e-9), -f / closing[idx])
         idx = np.concatenate(found_idx) if found_idx else np.empty(0, dtype=np.int64)
         lo = np.concatenate(found_lo) if found_lo else np.empty(0)
         hi = np.concatenate(found_hi) if found_hi else np.empty(0)
