@@ -363,3 +363,15 @@ def test_the_claims_split_each_methods_rpe_by_moving_vehicles_in_view(tmp_path):
             "2 routes): larger with vehicles in view, by more than the spread.") in claims
     assert "ratio 1.00 ± 0.00 (n = 4: 2 seeds x 2 routes): within the spread of equal." in claims
     assert "Moving vehicles, attention+soa" not in claims  # its files hold no split
+
+
+def test_a_control_that_raises_the_ate_is_said_to(tmp_path):
+    spec = _seeded_spec(tmp_path)
+    for c in spec["cells"]:  # the control at 1.25x no adaptation: log 1.25 / log 0.5 = -32 % of SOA's gain
+        if c.get("adaptation") == "bn":
+            m = json.loads(Path(c["metrics"]).read_text())
+            m["ate_m"] = m["ate_m"] / 0.8 * 1.25
+            Path(c["metrics"]).write_text(json.dumps(m))
+    claims = to_markdown(build_table(spec), None, synthetic=True).split("## The paper's claims")[1]
+    assert ("The BatchNorm statistics alone (bn) raise the ATE, by 32% of this gain in log ATE; the gradient "
+            "steps give all of the gain and make up for that.") in claims

@@ -132,8 +132,12 @@ def soa_claims(table: Table) -> list[str]:
                 gain = math.fsum(logs_soa) / len(logs_soa)
                 if gain < 0 and logs_bn:
                     share = (math.fsum(logs_bn) / len(logs_bn)) / gain
-                    line += (f" The BatchNorm statistics alone ({c}) give {share:.0%} of this gain in log ATE; "
-                             f"the gradient steps give the rest.")
+                    if share >= 0:
+                        line += (f" The BatchNorm statistics alone ({c}) give {share:.0%} of this gain in log "
+                                 f"ATE; the gradient steps give the rest.")
+                    else:
+                        line += (f" The BatchNorm statistics alone ({c}) raise the ATE, by {-share:.0%} of this "
+                                 f"gain in log ATE; the gradient steps give all of the gain and make up for that.")
             lines.append(line)
     return lines
 
