@@ -170,3 +170,19 @@ def test_the_paper_config_selects_every_released_behaviour():
     # the synthetic default keeps orbsfm's own choices (README: why each differs)
     default = RunOptions.from_mapping(yaml.safe_load((REPO / "config" / "config.yaml").read_text())["training"]["defaults"])
     assert default.loss == LossOptions() and default.flip_cx == "w-1-cx" and default.depth_batches == "snippet"
+
+
+def test_the_effects_config_turns_every_knob_on_over_the_default(default):
+    from snakemake.utils import update_config
+
+    from orbsfm.synth.effects import Effects
+
+    merged = copy.deepcopy(default)
+    update_config(merged, load_yaml(REPO / "config" / "effects.yaml"))  # as --configfile merges it
+    validate_config(merged, base_dir=REPO)
+    effects = Effects.from_mapping(merged["synthetic"]["effects"])
+    off = [k for k, v in effects.to_dict().items() if v == 0]
+    assert off == [], f"config/effects.yaml leaves {off} off"
+    assert merged["training"]["defaults"]["iterations"] == 600 and merged["training"]["seeds"] == [0]
+    assert merged["training"]["defaults"]["lr"] == default["training"]["defaults"]["lr"]  # the rest: the default's
+    assert "effects" not in default["synthetic"]  # the default world stays clean (README, BENCHMARKS)
