@@ -155,9 +155,7 @@ def render(world: World, K: np.ndarray, T_wc: np.ndarray, width: int, height: in
     depth = np.full((H, W), np.inf, dtype=np.float32)
     face = np.full((H, W), -1, dtype=np.int32)  # -1 sky, 0 ground, 8 * (box + 1) + local face
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        if world.terrain is not None:
-            pass  # after the boxes: no ray is marched past the box it hits
-        elif cam[1] < 0.0:
+        if world.terrain is None and cam[1] < 0.0:  # a flat ground (a terrain comes after the boxes)
             tg = np.float32(-cam[1]) / D[1]
             g = D[1] > 1e-7
             np.copyto(depth, tg, where=g)
@@ -189,7 +187,7 @@ def render(world: World, K: np.ndarray, T_wc: np.ndarray, width: int, height: in
                 m &= (pcc >= b[ax_c] - EDGE_EPS_M) & (pcc <= b[ax_c + 3] + EDGE_EPS_M)
                 np.copyto(dview, t, where=m)
                 face[v0 : v1 + 1, u0 : u1 + 1][m] = 8 * (int(bi) + 1) + local
-        if world.terrain is not None:
+        if world.terrain is not None:  # no ray is marched past the box it hits
             tg = world.terrain.intersect(cam, D, t_max=depth)
             g = tg < depth
             np.copyto(depth, tg, where=g)
