@@ -44,8 +44,11 @@ def scene(tmp_path_factory):
         prepare_sequence(vkitti2.read_scene(root / "vkitti2", "01", cond), p, SIZE, progress=False)
         extract_sequence(p, o, OrbParams(nlevels=3), progress=False)
         out[cond] = (p, o)
-    opt = RunOptions.from_mapping(dict(posenet="attention", depth_encoder=18, iterations=10, batch_size=2,
-                                       num_workers=0, checkpoint_every=10, seed=0))
+    # quarter-width networks at the synthetic default's learning rate, as the default trains
+    # (SOA steps 4x cheaper than at full width)
+    opt = RunOptions.from_mapping(dict(posenet="attention", depth_encoder=18, depth_width=0.25, pose_width=0.25,
+                                       lr=1e-3, iterations=10, batch_size=2, num_workers=0, checkpoint_every=10,
+                                       seed=0))
     tr = Trainer(opt, SnippetDataset([out["clone"][0]], [out["clone"][1]]), None, root / "model", device="cpu")
     tr.train(progress=False)
     tr.save_checkpoint("best")
@@ -162,14 +165,28 @@ def test_without_selection_every_pass_takes_the_pose_of_the_final_weights(scene)
 
 
 def test_soa_takes_the_training_loss_options(scene):
+    from orbsfm.adapt.soa import snippet_losses
+    from orbsfm.infer.trajectory import batch_inputs
     from orbsfm.models.loss_options import RELEASED_LOSS
 
     plain = _run(scene, SoaOptions(iterations=0, batchnorm="eval"))[1]
-    released = _run(scene, SoaOptions(iterations=0, batchnorm="eval", loss=RELEASED_LOSS, depth_batches="frame"))[1]
-    # the same weights look (no step): the poses are equal, the loss is the released one (on normalised
-    # frames, larger; measured 1.14-1.66x here: the [0, 1] clamp caps the L1 at 1)
-    ratio = released.losses[released.adapted, 0] / plain.losses[plain.adapted, 0]
-    assert np.all(ratio > 1.1) and np.allclose(released.vectors, plain.vectors)
+    options = SoaOptions(iterations=0, batchnorm="eval", loss=RELEASED_LOSS, depth_batches="frame")
+    released = _run(scene, options)[1]
+    # the same weights look (no step): the poses are equal, and each snippet's selection loss is the
+    # released loss (on normalised frames, depths frame by frame) of that snippet, computed here apart
+    assert np.allclose(released.vectors, plain.vectors)
+    depth_net, pose_net, _ = load_networks(scene["checkpoint"])
+    depth_net.eval(), pose_net.eval()
+    p, o = scene["fog"]
+    items = SnippetDataset([p], [o], length=options.snippet_length)
+    for t in (0, len(items) - 1):
+        with torch.no_grad():
+            rgb, net, orb, K = batch_inputs([items[t]], "cpu")
+            out = snippet_losses(depth_net, pose_net, rgb, net, orb, K, options.weights, options.pairs,
+                                 RELEASED_LOSS, "frame")
+        expected = float(out["photometric"] + options.selection_geometry_weight * out["geometry"])
+        assert released.losses[t, 0] == pytest.approx(expected, rel=1e-6)
+        assert abs(plain.losses[t, 0] - expected) > 0.05 * expected, (plain.losses[t, 0], expected)
 
 
 def test_consecutive_pairs_warp_each_frame_against_the_next(scene):

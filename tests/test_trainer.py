@@ -31,7 +31,9 @@ pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _options(**kw) -> RunOptions:
-    base = dict(posenet="attention", depth_encoder=18, iterations=4, batch_size=2, num_workers=0,
+    # quarter-width networks (the synthetic default's): 4x cheaper steps and checkpoints
+    base = dict(posenet="attention", depth_encoder=18, depth_width=0.25, pose_width=0.25, iterations=4,
+                batch_size=2, num_workers=0,
                 val_every=2, val_snippets=2, checkpoint_every=2, seed=3)
     return RunOptions.from_mapping({**base, **kw})
 
@@ -120,7 +122,9 @@ def test_overfitting_one_snippet_cuts_the_photometric_loss_by_half(tiny_sets, tm
     (benchmarks/bench_train.py runs the full 200: see docs/BENCHMARKS.md)."""
     train, _ = tiny_sets
     one = torch.utils.data.Subset(SnippetDataset([train.prepared[0]]), [0])  # one snippet, RGB only
-    t = Trainer(_options(posenet="baseline", iterations=30, batch_size=1, flip=False, checkpoint_every=1000),
+    # full-width networks (the paper's): quarter width plateaus at 0.6 of the first loss (30 or 60 steps)
+    t = Trainer(_options(posenet="baseline", iterations=30, batch_size=1, flip=False, checkpoint_every=1000,
+                         depth_width=1.0, pose_width=1.0),
                 one, None, tmp_path / "o", device="cpu")
     batch = torch.utils.data.default_collate([one[0]])
     with torch.no_grad():
