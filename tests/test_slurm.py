@@ -8,7 +8,8 @@ jobs' ``orbsfm`` commands come from the test's own environment, on PATH.
 
 One DAG, the tiny world's Table I (synth, prepare, ORB, manifest, two
 trainings, inference, SOA, the guess, evaluation, the table), runs twice: once
-locally and once through SLURM with the test profile, and during the SLURM
+locally and once through SLURM with the test profile (its short jobs in three
+group jobs, the trainings alone), and during the SLURM
 run the attention training job is cancelled with ``scancel`` after its first
 checkpoint. Marked ``slurm``; skipped, with the reason, only where the
 Debian packages cannot be installed (no root, no apt-get, no registry).
@@ -132,16 +133,38 @@ def runs(cluster, tmp_path_factory):
             "jobs": _squeue(cluster), "wall": wall}
 
 
+def _submissions(log: str) -> tuple[list[set[tuple[str, str]]], list[str]]:
+    """What the executor submitted: per SLURM job, the (rule, jobid) pairs it ran (one, or a group
+    job's), and the SLURM job ids, both in the order of the log."""
+    units, ids = [], []
+    for block in re.split(r"^Execute \d+ jobs\.\.\.$", log, flags=re.M)[1:]:
+        subs = SUBMITTED.findall(block)
+        if not subs:
+            continue
+        head = block[:block.rfind("has been submitted")]  # a failed job's log dump comes after
+        for part in re.split(r"^(?=\[[^\]]+\] Group job |rule \w+:$)", head, flags=re.M):
+            jobs = set(re.findall(r"^(?:    )?rule (\w+):\n(?:.*\n)*?\s+jobid: (\d+)$", part, re.M))
+            if jobs:
+                units.append(jobs)
+        ids += subs
+    return units, ids
+
+
 def test_every_job_ran_as_a_slurm_job(runs):
-    ids = SUBMITTED.findall(runs["log"])
+    units, ids = _submissions(runs["log"])
     planned = re.search(r"^total\s+(\d+)$", runs["log"], re.M)
-    assert planned and len(ids) == int(planned.group(1)) + 1, runs["log"][-3000:]  # + the resubmitted training
+    assert planned and len(units) == len(ids), (len(units), ids)  # one SLURM job a unit: a job or a group job
+    ran = set().union(*units)
+    assert len({jobid for _, jobid in ran}) == int(planned.group(1)), sorted(ran)  # every planned job, once
+    # the profile's 3 group jobs (data, predict, report), and the trainings alone: 2, and the resubmitted one
+    assert sum(len(u) > 1 for u in units) == 3 and [len(u) for u in units].count(1) == 3, units
+    assert len(ids) == len(set(ids))
     known = runs["jobs"]
     assert set(ids) <= set(known), set(ids) - set(known)
     states = sorted(known[i][0] for i in ids)
     assert states.count("CANCELLED") == 1 and states.count("COMPLETED") == len(ids) - 1, states
-    rules = {known[i][1].split("_wildcards")[0] for i in ids}
-    assert {"rule_train", "rule_infer", "rule_adapt", "rule_evaluate", "rule_table", "rule_orb"} <= rules, rules
+    rules = {rule for rule, _ in ran}
+    assert {"train", "infer", "adapt", "evaluate", "table", "orb", "prepare_kitti_raw"} <= rules, rules
 
 
 def test_a_cancelled_training_is_resubmitted_and_resumes(runs):
