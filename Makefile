@@ -19,12 +19,12 @@ slurm-venv: $(SLURM_STAMP)
 
 $(SLURM_STAMP): requirements-slurm.lock
 	test -x $(SLURM_VENV)/bin/python || $(PYTHON) -m venv $(SLURM_VENV)
-	$(SLURM_VENV)/bin/pip install --quiet --disable-pip-version-check -r requirements-slurm.lock
+	$(SLURM_VENV)/bin/pip install --quiet --disable-pip-version-check --no-compile -r requirements-slurm.lock
 	touch $(SLURM_STAMP)
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet --disable-pip-version-check -r requirements.lock
+	$(BIN)/pip install --quiet --disable-pip-version-check --no-compile -r requirements.lock
 	$(BIN)/pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
@@ -49,12 +49,15 @@ all: $(STAMP)
 	$(BIN)/snakemake --cores $(CORES)
 	$(BIN)/snakemake --report results/report.html
 
-# Two workers, one test file each at a time, the longest files first (tests/conftest.py):
-# attention's learning run beside the SLURM file (which mostly waits on the cluster), then the
-# workflow and the other two learning runs; the unit tests fill in. The SLURM test starts a
-# one-node cluster (tests/cluster/slurm_up.sh; root, apt-get) and runs the runner venv.
+# Three workers on the 2 cores, one test file each at a time, the longest files first
+# (tests/conftest.py): attention's learning run, the SLURM file (which mostly waits on the
+# cluster's scheduling, so a third worker uses the core it leaves) and the workflow, then the
+# other two learning runs and SOA; the unit tests fill in. The SLURM test starts a one-node
+# cluster (tests/cluster/slurm_up.sh; root, apt-get) and runs the runner venv.
+# --no-compile (above): pip byte-compiles the 10,000 files of the venv at install, about a
+# minute of a fresh set-up; Python compiles what it imports, once, on first use.
 test: $(STAMP) $(SLURM_STAMP)
-	$(BIN)/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
+	$(BIN)/python -m pytest -q -n 3 --dist loadfile --no-loadscope-reorder
 
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not workflow and not learning"

@@ -100,11 +100,10 @@ def learning_stores(tmp_path_factory):
 
 def pytest_collection_modifyitems(session, config, items):
     """The longest files first, so that pytest-xdist's loadfile (with --no-loadscope-reorder, as
-    `make test` runs it) hands them out at the start: attention's learning run (which renders the
-    learning stores) on one worker, and on the other the SLURM file, which mostly waits on the
-    cluster's scheduling (about 13 s a job) and so costs little beside a training; then the
-    end-to-end workflow, the concat and baseline learning runs (the stores ready by then) and SOA;
-    then the rest in order."""
+    `make test` runs it, on 3 workers) hands them out at the start: attention's learning run (which
+    renders the learning stores), the SLURM file (which mostly waits on the cluster's scheduling,
+    so it costs little beside a training) and the end-to-end workflow, one a worker; then the
+    concat and baseline learning runs (the stores ready by then) and SOA; then the rest in order."""
     first = ("test_learning_attention.py", "test_slurm.py", "test_workflow.py", "test_learning_concat.py",
              "test_learning_baseline.py", "test_adapt.py")
     rank = {name: i for i, name in enumerate(first)}
