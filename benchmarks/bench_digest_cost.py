@@ -30,7 +30,7 @@ def main() -> None:
     import cv2
 
     cv2.setNumThreads(1)
-    from orbsfm.io.digests import Recording
+    from orbsfm.provenance.sidecars import Recording
     from orbsfm.io.kitti_odometry import read_sequence
     from orbsfm.orb.extract import extract_sequence
     from orbsfm.orb.params import OrbParams

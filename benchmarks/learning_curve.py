@@ -4,7 +4,7 @@
         [--threads 1] [--set key=value ...]
 
 Renders the default's training drives and three odometry routes with seeds the
-config does not use (orbsfm.tools.learning, the same code as the learning test)
+config does not use (orbsfm.experiments.learning, the same code as the learning test)
 in a temporary folder, then trains from scratch with config/config.yaml's
 training defaults (``--set`` overrides one, e.g. ``--set lr=3e-4`` or
 ``--set pose_mirror=false``). Every ``--every`` iterations it prints one JSON
@@ -38,7 +38,7 @@ def main() -> None:
 
     import torch
 
-    from orbsfm.tools.learning import VALIDATION_ROUTE_SEEDS, build_stores, learning_curve
+    from orbsfm.experiments.learning import VALIDATION_ROUTE_SEEDS, build_stores, learning_curve
     from orbsfm.train.options import RunOptions
 
     torch.set_num_threads(args.threads)

@@ -4,7 +4,7 @@
         [--variant NAME KEY=VALUE ...] [--jobs 2] [--effects JSON] [--routes validation|test]
 
 Renders the default's training drives and the three unseen routes once
-(orbsfm.tools.learning, as the learning test does), then trains every
+(orbsfm.experiments.learning, as the learning test does), then trains every
 (variant, PoseNet, seed) from scratch with config/config.yaml's training
 defaults, ``--jobs`` single-threaded runs at a time, and scores the last
 weights on the unseen routes. A variant overrides defaults (``--variant cosine
@@ -32,7 +32,7 @@ REPO = Path(__file__).resolve().parents[1]
 def _train_and_score(job: tuple[str, dict, object, str]) -> dict:
     import torch
 
-    from orbsfm.tools.learning import learning_curve
+    from orbsfm.experiments.learning import learning_curve
     from orbsfm.train.options import RunOptions
 
     torch.set_num_threads(1)
@@ -57,7 +57,7 @@ def main() -> None:
                     help="synthetic.effects for the rendered drives and routes (orbsfm/synth/effects.py)")
     args = ap.parse_args()
 
-    from orbsfm.tools.learning import ROUTE_SEEDS, build_stores
+    from orbsfm.experiments.learning import ROUTE_SEEDS, build_stores
 
     config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
     if args.effects is not None:

@@ -82,7 +82,7 @@ def learning_stores(tmp_path_factory):
     import yaml
     from filelock import FileLock
 
-    from orbsfm.tools.learning import TEST_ROUTE_SEEDS, Stores, build_stores
+    from orbsfm.experiments.learning import TEST_ROUTE_SEEDS, Stores, build_stores
 
     shared = tmp_path_factory.getbasetemp().parent  # common to every worker of this session
     root, done = shared / "learning_stores", shared / "learning_stores.json"

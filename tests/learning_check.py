@@ -2,7 +2,7 @@
 config/config.yaml's options, on routes they never saw.
 
 What each run must get right on every unseen route (the test routes,
-``orbsfm.tools.learning.TEST_ROUTE_SEEDS``: seeds no config renders and no tuning
+``orbsfm.experiments.learning.TEST_ROUTE_SEEDS``: seeds no config renders and no tuning
 scored, each with a turn and a full stop): a lower ATE (7-DoF)
 than the constant-velocity guess, the direction of travel (mostly straight
 ahead: more than 0.6 of each step, where the degenerate solutions of short
@@ -33,7 +33,7 @@ def check_a_default_run_learns(posenet: str, stores, tmp_path: Path) -> None:
     """Train ``posenet`` with the default's options from scratch; assert it learned on every unseen route."""
     import torch
 
-    from orbsfm.tools.learning import learning_curve
+    from orbsfm.experiments.learning import learning_curve
     from orbsfm.train.options import RunOptions
 
     default_config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 from orbsfm.io.atomic import atomic_directory, write_text
-from orbsfm.io.digests import DigestBook, Recording, read_sidecar, sidecar_path, stat_key, trusted_sidecar
-from orbsfm.tables.provenance import ProvenanceGraph, audit
+from orbsfm.provenance.sidecars import DigestBook, Recording, read_sidecar, sidecar_path, stat_key, trusted_sidecar
+from orbsfm.provenance.trace import ProvenanceGraph, audit
 
 
 def _sha(data: bytes) -> str:
@@ -33,7 +33,7 @@ def test_a_written_file_gets_its_sha256_size_mtime_and_its_inputs_digests(tmp_pa
 
 
 def test_a_folder_digest_is_its_content_hash_and_its_stat_covers_every_file(tmp_path):
-    from orbsfm.tables.hashing import content_hash
+    from orbsfm.provenance.hashing import content_hash
 
     out = tmp_path / "store.zarr"
     with atomic_directory(out, Recording("orbsfm test")) as tmp:

@@ -14,8 +14,8 @@ import yaml
 from conftest import REPO
 from orbsfm.cli.main import main
 from orbsfm.tables.build import build_table, paper_table, to_markdown
-from orbsfm.tables.hashing import content_hash
-from orbsfm.tables.provenance import ProvenanceGraph, audit
+from orbsfm.provenance.hashing import content_hash
+from orbsfm.provenance.trace import ProvenanceGraph, audit
 
 PAPER = yaml.safe_load((REPO / "config" / "paper_tables.yaml").read_text())
 

@@ -31,8 +31,11 @@ import torch
 
 from orbsfm.adapt.options import SoaOptions
 from orbsfm.errors import InvalidValueError, NonFiniteError
+from orbsfm.infer.trajectory import batch_inputs
 from orbsfm.models.loss_options import LossOptions
+from orbsfm.models.losses import frame_pairs_loss
 from orbsfm.train.options import LossWeights
+from orbsfm.train.trainer import predict_depths
 
 __all__ = ["SoaOptions", "SoaRecord", "adapt_sequence", "adaptable_parameters", "snippet_losses"]
 
@@ -77,8 +80,6 @@ def snippet_losses(depth_net: torch.nn.Module, pose_net: torch.nn.Module, rgb: t
         directions and frames, as the training loss is), total, and ``pose``
         (1, 6) = frame 0 -> 1.
     """
-    from orbsfm.models.losses import frame_pairs_loss
-    from orbsfm.train.trainer import predict_depths
 
     loss = loss or LossOptions()
     length = rgb.shape[1]
@@ -134,7 +135,6 @@ def adapt_sequence(depth_net: torch.nn.Module, pose_net: torch.nn.Module, snippe
     # as one piece beside the paper; the snippet loss and the bookkeeping are outside it.
     from tqdm import tqdm
 
-    from orbsfm.infer.trajectory import batch_inputs
 
     if snippets.length != options.snippet_length:
         raise InvalidValueError(f"snippets have {snippets.length} frames, options say {options.snippet_length}")

@@ -1,4 +1,5 @@
-"""Checks of command-line values that argparse cannot make, each naming its option."""
+"""What the subcommands share: checks of command-line values that argparse cannot make, each
+naming its option, and the progress bar of every long command."""
 
 from __future__ import annotations
 
@@ -33,3 +34,10 @@ def positive(values: float | Iterable[float], option: str) -> None:
     seq = list(values) if isinstance(values, Iterable) else [values]
     if not all(v > 0 for v in seq):
         raise InvalidValueError(f"{option} must be positive, got {' '.join(str(v) for v in seq)}")
+
+
+def progress_bar(total: int, desc: str, quiet: bool = False, unit: str = "frame"):
+    """A tqdm bar over ``total`` items, refreshed at most once a second; ``quiet`` hides it."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit=unit, disable=quiet, mininterval=1.0)

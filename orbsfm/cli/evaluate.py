@@ -13,7 +13,7 @@ from orbsfm.cli.arguments import positive
 from orbsfm.errors import InputError
 from orbsfm.evaluate.metrics import evaluate
 from orbsfm.io.atomic import write_text
-from orbsfm.io.digests import Recording
+from orbsfm.provenance.sidecars import Recording
 from orbsfm.io.poses import read_pose_file
 
 

@@ -19,17 +19,17 @@ from orbsfm.data.snippets import SnippetDataset
 from orbsfm.errors import InputError
 from orbsfm.infer.trajectory import Prediction, load_networks
 from orbsfm.io.atomic import atomic_path
-from orbsfm.io.digests import Recording
+from orbsfm.provenance.sidecars import Recording
 from orbsfm.io.poses import write_pose_file
 from orbsfm.io.store import open_prepared
-from orbsfm.tools.device import pick_device
+from orbsfm.models.build import pick_device
 
 
 def _write_record(path: Path, pred: Prediction, attrs: dict, groups: dict[str, dict[str, np.ndarray]],
                   record: Recording) -> None:
     import h5py
 
-    from orbsfm.tools.provenance import provenance
+    from orbsfm.provenance.versions import provenance
 
     with atomic_path(path, record) as tmp, h5py.File(tmp, "w") as f:
         for name, value in (("vectors", pred.vectors), ("relative", pred.relative), ("poses", pred.poses)):

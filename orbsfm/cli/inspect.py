@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from orbsfm.io.digests import Recording
+from orbsfm.provenance.sidecars import Recording
 
 
 def run(args: argparse.Namespace) -> int:

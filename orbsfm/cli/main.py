@@ -10,7 +10,7 @@ import sys
 from typing import Sequence
 
 from orbsfm.config import RELEASED_NETWORKS
-from orbsfm.evaluate.protocol import ALIGNMENTS, DEVKIT_LENGTHS_M, PAPER_ALIGNMENT, PRECISIONS
+from orbsfm.protocol import ALIGNMENTS, DEVKIT_LENGTHS_M, PAPER_ALIGNMENT, PRECISIONS
 
 
 def size_arg(text: str) -> tuple[int, int]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from orbsfm.errors import ConfigError
-from orbsfm.io.digests import Recording
+from orbsfm.provenance.sidecars import Recording
 from orbsfm.orb.extract import extract_sequence
 from orbsfm.orb.params import OrbParams, orb_id
 

@@ -6,7 +6,7 @@ import argparse
 
 from orbsfm.core.splits import moving_frames
 from orbsfm.io import kitti_odometry, kitti_raw, vkitti2
-from orbsfm.io.digests import Recording
+from orbsfm.provenance.sidecars import Recording
 from orbsfm.prepare.stage import prepare_sequence
 
 

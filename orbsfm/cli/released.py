@@ -8,9 +8,9 @@ from pathlib import Path
 import yaml
 
 from orbsfm.io.atomic import write_text
-from orbsfm.io.digests import Recording
+from orbsfm.provenance.sidecars import Recording
 from orbsfm.models.released import import_released
-from orbsfm.tables.hashing import content_hash
+from orbsfm.provenance.hashing import content_hash
 from orbsfm.train.checkpoint import save_checkpoint
 from orbsfm.train.options import RELEASED_TRAINING, RunOptions
 

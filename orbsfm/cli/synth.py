@@ -6,12 +6,11 @@ import argparse
 import importlib
 from pathlib import Path
 
-from orbsfm.cli.arguments import options_from, positive
+from orbsfm.cli.arguments import options_from, positive, progress_bar
 from orbsfm.errors import InvalidValueError
 from orbsfm.synth import layouts
 from orbsfm.synth.effects import Effects
 from orbsfm.synth.render import CONDITIONS
-from orbsfm.tools.progress import progress_bar
 
 
 def run(args: argparse.Namespace) -> int:
@@ -39,6 +38,6 @@ def run(args: argparse.Namespace) -> int:
             layouts.write_vkitti2_scene(Path(args.out), drive, args.conditions, args.size, bar.update)
     elif args.layout == "all":
         # imported by name: the config validator is not part of what the rendering rules run
-        # (orbsfm/tools/sources.py follows import statements), so editing it reruns nothing
+        # (orbsfm/provenance/sources.py follows import statements), so editing it reruns nothing
         importlib.import_module("orbsfm.cli.synth_all").render_config(args.config, quiet=args.quiet)
     return 0

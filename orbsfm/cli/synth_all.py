@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from orbsfm.cli.arguments import progress_bar
 from orbsfm.synth import layouts, rig
 from orbsfm.synth.effects import Effects
-from orbsfm.tools.progress import progress_bar
 
 
 def render_config(config_path: str, quiet: bool = False) -> None:

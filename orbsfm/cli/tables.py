@@ -13,7 +13,7 @@ from orbsfm.cli.arguments import json_option
 from orbsfm.errors import InputError, InvalidValueError
 from orbsfm.io.atomic import write_texts
 from orbsfm.tables.build import build_table, to_markdown
-from orbsfm.tables.provenance import audit, provenance_path, trace
+from orbsfm.provenance.trace import audit, provenance_path, trace
 from orbsfm.tables.spec import TABLE_CONFIG_KEYS, table_specs
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 from orbsfm.cli.arguments import options_from
 from orbsfm.data.snippets import SnippetDataset
 from orbsfm.io.atomic import atomic_path
-from orbsfm.io.digests import Recording
+from orbsfm.provenance.sidecars import Recording
 from orbsfm.train.options import RunOptions
 from orbsfm.train.trainer import Trainer
 from orbsfm.train.workstate import fingerprint, fresh_work_state

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from orbsfm.errors import InvalidValueError
-from orbsfm.evaluate.protocol import ALIGNMENTS, PAPER_ALIGNMENT
+from orbsfm.protocol import ALIGNMENTS, PAPER_ALIGNMENT
 
 
 def chain(relative: np.ndarray) -> np.ndarray:

@@ -37,7 +37,7 @@ import numpy as np
 
 from orbsfm.core.trajectory import ALIGNMENTS, fit_alignment, total_turn
 from orbsfm.errors import InvalidValueError
-from orbsfm.evaluate.protocol import DEVKIT_LENGTHS_M, PAPER_ALIGNMENT, PRECISIONS
+from orbsfm.protocol import DEVKIT_LENGTHS_M, PAPER_ALIGNMENT, PRECISIONS
 
 LENGTHS_M = DEVKIT_LENGTHS_M
 STEP_FRAMES = 10

@@ -9,7 +9,7 @@ import numpy as np
 
 from orbsfm.core.trajectory import align, relative_to_first
 from orbsfm.errors import InvalidValueError
-from orbsfm.evaluate.protocol import PAPER_ALIGNMENT
+from orbsfm.protocol import PAPER_ALIGNMENT
 from orbsfm.io.atomic import atomic_path
 
 

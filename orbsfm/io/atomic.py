@@ -9,10 +9,13 @@ so a power cut cannot leave a renamed but empty file either. Folders (zarr
 stores of many chunks) are renamed without a per-file fsync: a crashed store
 is recognised by its missing ``complete`` attribute instead.
 
-Given a :class:`orbsfm.io.digests.Recording`, the writer also leaves the
-output's digest sidecar (``{out}.digest.json``: sha256, size, mtime, producer,
-the inputs' digests) right after the rename; any older sidecar is removed
-before it, so none ever describes other bytes.
+Beside an output may lie its sidecar, ``{out}.digest.json``, which describes its
+bytes (:mod:`orbsfm.provenance.sidecars`). Every rename removes the older one
+first, so that none ever describes other bytes. Given a :class:`RenameHook`
+(a :class:`orbsfm.provenance.sidecars.Recording`), the writer lets it look at the
+finished content before the rename (to hash it) and seal the output after it (to
+write the new sidecar). This module knows the sidecar's name, not its content:
+provenance sits above the writers and is called by them through the hook.
 """
 
 from __future__ import annotations
@@ -22,10 +25,24 @@ import os
 import shutil
 from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
-if TYPE_CHECKING:
-    from orbsfm.io.digests import Recording
+SIDECAR_SUFFIX = ".digest.json"
+
+
+class RenameHook(Protocol):
+    """What a writer calls around the rename: :meth:`prepare` on the finished temporary
+    (before), :meth:`seal` on the output in place with what ``prepare`` returned (after)."""
+
+    def prepare(self, tmp: Path) -> Any: ...
+
+    def seal(self, out: Path, prepared: Any) -> None: ...
+
+
+def sidecar_path(path: str | Path) -> Path:
+    """Where the digest sidecar of ``path`` lives: ``{path}.digest.json`` beside it."""
+    p = Path(path)
+    return p.with_name(p.name + SIDECAR_SUFFIX)
 
 
 def temporary_sibling(out: Path) -> Path:
@@ -52,16 +69,14 @@ def _remove(path: Path) -> None:
 
 
 @contextlib.contextmanager
-def atomic_path(out: str | Path, record: "Recording | None" = None) -> Iterator[Path]:
+def atomic_path(out: str | Path, record: RenameHook | None = None) -> Iterator[Path]:
     """Yield a temporary path to write ``out``'s content to (a file, or a folder to create).
 
     On success the temporary replaces ``out`` (a folder replaces a folder);
     on an exception it is removed and ``out`` is left as it was. With
-    ``record``, the content is hashed before the rename and the digest
-    sidecar written after it (:mod:`orbsfm.io.digests`).
+    ``record`` (a :class:`RenameHook`), the content is hashed before the rename
+    and the digest sidecar written after it (:mod:`orbsfm.provenance.sidecars`).
     """
-    from orbsfm.io.digests import sidecar_path
-
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = temporary_sibling(out)
@@ -72,32 +87,26 @@ def atomic_path(out: str | Path, record: "Recording | None" = None) -> Iterator[
             raise FileNotFoundError(f"{out}: the writer produced nothing at {tmp}")
         if tmp.is_file():
             _fsync(tmp)
-        digest = None
-        if record is not None:
-            from orbsfm.tables.hashing import content_hash
-
-            digest = content_hash(tmp)  # a folder's hash reads relative paths only: the same after the rename
+        prepared = None if record is None else record.prepare(tmp)
         sidecar_path(out).unlink(missing_ok=True)  # an older output's digest goes first
         if out.is_dir() and not out.is_symlink():
             shutil.rmtree(out)
         os.replace(tmp, out)
         _fsync(out.parent)
         if record is not None:
-            from orbsfm.io.digests import write_sidecar
-
-            write_sidecar(out, digest, record)
+            record.seal(out, prepared)
     except BaseException:
         _remove(tmp)
         raise
 
 
-def atomic_directory(out: str | Path, record: "Recording | None" = None
+def atomic_directory(out: str | Path, record: RenameHook | None = None
                      ) -> contextlib.AbstractContextManager[Path]:
     """:func:`atomic_path` for a folder: yields the temporary folder's path (not yet created)."""
     return atomic_path(out, record)
 
 
-def write_text(out: str | Path, text: str, record: "Recording | None" = None) -> None:
+def write_text(out: str | Path, text: str, record: RenameHook | None = None) -> None:
     """Write ``text`` to ``out`` atomically (with its digest sidecar, given ``record``)."""
     with atomic_path(out, record) as tmp:
         tmp.write_text(text)

@@ -8,18 +8,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from orbsfm.errors import InputError, InvalidValueError
-from orbsfm.io.atomic import write_text
+from orbsfm.io.atomic import RenameHook, write_text
 
 #: max |R^T R - I| accepted as a rotation; files printed with 6 decimals stay well inside.
 RIGID_TOLERANCE = 1e-3
-
-if TYPE_CHECKING:
-    from orbsfm.io.digests import Recording
 
 
 @dataclass(frozen=True)
@@ -100,9 +96,9 @@ def read_pose_file(path: str | Path) -> PoseFile:
 
 
 def write_pose_file(path: str | Path, poses: np.ndarray, frames: np.ndarray | None = None,
-                    record: "Recording | None" = None) -> None:
+                    record: RenameHook | None = None) -> None:
     """Write (N, 4, 4) or (N, 3, 4) poses atomically; 13 columns when ``frames`` is given;
-    with ``record``, its digest sidecar (:mod:`orbsfm.io.digests`)."""
+    with ``record``, its digest sidecar (:mod:`orbsfm.provenance.sidecars`)."""
     path = Path(path)
     poses = np.asarray(poses, dtype=np.float64)
     if poses.ndim != 3 or poses.shape[1:] not in ((4, 4), (3, 4)):

@@ -1,22 +1,19 @@
-"""The DepthNet and PoseNet a training run's options describe (one place for both
-the trainer and every stage that loads a checkpoint)."""
+"""The DepthNet and PoseNet that network options describe (one place for both the
+trainer and every stage that loads a checkpoint), and the device they run on."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
-
 from torch import nn
 
-if TYPE_CHECKING:
-    from orbsfm.train.options import RunOptions
+from orbsfm.models.options import NetworkOptions
 
 
-def build_networks(options: "RunOptions", pretrained_path: str | Path | None = None) -> tuple[nn.Module, nn.Module]:
+def build_networks(options: NetworkOptions, pretrained_path: str | Path | None = None) -> tuple[nn.Module, nn.Module]:
     """(depth_net, pose_net) with the encoders, widths and PoseNet kind of ``options``.
 
     Args:
-        options: the run's options (``depth_encoder``, ``depth_width``, ``posenet``, ``pose_width``).
+        options: the networks' options (a run's :class:`~orbsfm.train.options.RunOptions` holds them).
         pretrained_path: local torchvision ImageNet weights for every encoder, or None.
     """
     from orbsfm.models.depth import DepthNet
@@ -27,3 +24,11 @@ def build_networks(options: "RunOptions", pretrained_path: str | Path | None = N
                             scale=options.pose_scale, antisymmetric=options.pose_antisymmetric,
                             mirror=options.pose_mirror, shared_squeeze=options.pose_shared_squeeze)
     return depth_net, pose_net
+
+
+def pick_device(name: str | None = None):
+    """Where a stage runs its networks, chosen one way everywhere: ``torch.device(name)``,
+    or CUDA when present and no name is given, else the CPU."""
+    import torch
+
+    return torch.device(name or ("cuda" if torch.cuda.is_available() else "cpu"))

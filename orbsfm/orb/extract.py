@@ -17,7 +17,7 @@ from orbsfm.orb.params import OrbParams, orb_id
 from orbsfm.orb.store import OrbWriter, pack
 
 if TYPE_CHECKING:
-    from orbsfm.io.digests import Recording
+    from orbsfm.provenance.sidecars import Recording
 
 log = logging.getLogger(__name__)
 
@@ -67,7 +67,7 @@ def extract_sequence(prepared: str | Path, out: str | Path, params: OrbParams, *
     """
     from tqdm import tqdm
 
-    from orbsfm.tools.provenance import provenance
+    from orbsfm.provenance.versions import provenance
 
     src = open_prepared(prepared)
     w, h = src.size

@@ -83,7 +83,7 @@ def build_manifest(
 def write_manifest(out: str | Path, manifest: dict[str, Any], stores: dict[str, dict[str, Any]]) -> None:
     """Write the manifest JSON atomically, with per-store frame counts, and its digest sidecar
     (made from the stores it lists)."""
-    from orbsfm.io.digests import Recording
+    from orbsfm.provenance.sidecars import Recording
 
     out = Path(out)
     missing = [n for n in manifest["train"] + manifest["val"] if n not in stores]

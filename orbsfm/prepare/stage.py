@@ -22,7 +22,7 @@ from orbsfm.io.sequence import MIN_FRAMES, SequenceSource
 from orbsfm.io.store import PreparedWriter
 
 if TYPE_CHECKING:
-    from orbsfm.io.digests import Recording
+    from orbsfm.provenance.sidecars import Recording
 
 log = logging.getLogger(__name__)
 
@@ -71,7 +71,7 @@ def prepare_sequence(
         keep: indices of frames to keep (static frames removed); all if None.
         compression: codec of the frame chunks (``none``, ``lz4``, ``zstd``).
         selection: how ``keep`` was chosen, recorded in the store.
-        record: leave the store's digest sidecar (:mod:`orbsfm.io.digests`), its
+        record: leave the store's digest sidecar (:mod:`orbsfm.provenance.sidecars`), its
             inputs the source's files.
     """
     # One function on purpose: read, resize, write and record provenance in one atomic
@@ -79,7 +79,7 @@ def prepare_sequence(
     import cv2
     from tqdm import tqdm
 
-    from orbsfm.tools.provenance import provenance
+    from orbsfm.provenance.versions import provenance
 
     out = Path(out)
     n_total = len(source.frames)

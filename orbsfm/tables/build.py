@@ -23,11 +23,11 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 from orbsfm.errors import InputError
 from orbsfm.tables.claims import claims_section
-from orbsfm.tables.spec import LAYOUTS, Layout, TableSpec
+from orbsfm.tables.spec import LAYOUTS, Layout, TableSpec, method_label
 from orbsfm.tables.stats import Spread
 
 if TYPE_CHECKING:
-    from orbsfm.tables.provenance import ProvenanceGraph
+    from orbsfm.provenance.trace import ProvenanceGraph
 
 METRICS = ("ate_m", "t_err_pct", "r_err_deg_per_100m")
 METRIC_NAMES = {"ate_m": "ATE (m)", "t_err_pct": "Trans. err. (%)", "r_err_deg_per_100m": "Rot. err. (deg/100m)"}
@@ -119,7 +119,7 @@ def build_table(spec: TableSpec | Mapping[str, Any], graph: ProvenanceGraph | No
 
     Args:
         spec: the table (or its JSON form).
-        graph: the cells' provenance (:func:`orbsfm.tables.provenance.trace`): the seed and code
+        graph: the cells' provenance (:func:`orbsfm.provenance.trace.trace`): the seed and code
             version of each trained run's row are read from it, the one walk of the chain
             serving both. Without it those columns stay empty.
     """
@@ -172,11 +172,6 @@ def paper_counterparts(name: str, paper: Mapping[str, Any]) -> dict[str, str]:
             run, adaptation = ours.split("/")
             out[method_label(run, adaptation)] = entry["method"]
     return out
-
-
-def method_label(run: str, adaptation: str) -> str:
-    """``attention`` without SOA, ``attention+soa`` with the setting named ``soa``."""
-    return run if adaptation in ("none", None) else f"{run}+{adaptation}"
 
 
 # ---- Markdown in the paper's layout

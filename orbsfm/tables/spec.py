@@ -17,10 +17,17 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from orbsfm.adapt.options import SoaOptions
 from orbsfm.config import imported_networks, seed_runs
 from orbsfm.errors import InvalidValueError
+from orbsfm.protocol import protocol
 
 CONDITION_LETTERS = {"kitti": "K", "clone": "C", "fog": "F", "morning": "M"}  # Table III's column heads
+
+
+def method_label(run: str, adaptation: str) -> str:
+    """``attention`` without SOA, ``attention+soa`` with the setting named ``soa``."""
+    return run if adaptation in ("none", None) else f"{run}+{adaptation}"
 
 
 @dataclass(frozen=True)
@@ -78,8 +85,6 @@ def table_config(config: Mapping[str, Any]) -> dict[str, Any]:
 
 def soa_settings(table_cfg: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     """{adapt_id: options mapping} of the named SOA settings and of Table II's variants."""
-    from orbsfm.adapt.options import SoaOptions
-
     out = {SoaOptions.from_mapping(v).adapt_id: dict(v) for v in table_cfg["adaptation"].values()}
     for merged, options in _table2_variants(table_cfg):
         out[options.adapt_id] = merged
@@ -88,8 +93,6 @@ def soa_settings(table_cfg: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
 
 def _table2_variants(table_cfg: Mapping[str, Any]) -> list[tuple[dict[str, Any], Any]]:
     """[(options mapping, SoaOptions)] of Table II: the base setting updated by each variant."""
-    from orbsfm.adapt.options import SoaOptions
-
     t2 = table_cfg["tables"].get("table2")
     if not t2:
         return []
@@ -156,8 +159,6 @@ class _Cells:
     """Builds the cells of one config's tables."""
 
     def __init__(self, table_cfg: Mapping[str, Any]) -> None:
-        from orbsfm.adapt.options import SoaOptions
-
         self.cfg = table_cfg
         settings = {name: SoaOptions.from_mapping(v) for name, v in table_cfg["adaptation"].items()}
         self.adapt_of = {name: o.adapt_id for name, o in settings.items()}
@@ -178,8 +179,6 @@ class _Cells:
     def methods(self, methods: list[str], sequences: list[tuple[str, str, dict]], with_guess: bool
                 ) -> list[dict[str, Any]]:
         """Cells of `run/adaptation` methods (and the constant-velocity guess) on (dataset, sequence, keys)."""
-        from orbsfm.tables.build import method_label
-
         cells = []
         for m in methods:
             run, adaptation = m.split("/")
@@ -228,8 +227,6 @@ class _Cells:
 
 def table_specs(table_cfg: Mapping[str, Any]) -> dict[str, TableSpec]:
     """The configured tables that have cells, by name (from :func:`table_config`'s mapping)."""
-    from orbsfm.evaluate.protocol import protocol
-
     if not table_cfg["trained"]:
         return {}
     build = _Cells(table_cfg)

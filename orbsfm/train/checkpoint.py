@@ -9,12 +9,12 @@ from orbsfm.errors import InputError
 from orbsfm.io.atomic import atomic_path
 
 if TYPE_CHECKING:
-    from orbsfm.io.digests import Recording
+    from orbsfm.provenance.sidecars import Recording
 
 
 def save_checkpoint(path: str | Path, state: dict[str, Any], record: "Recording | None" = None) -> None:
     """torch.save to a temporary sibling, then rename: a kill never leaves half a file
-    (with ``record``, its digest sidecar beside it: :mod:`orbsfm.io.digests`)."""
+    (with ``record``, its digest sidecar beside it: :mod:`orbsfm.provenance.sidecars`)."""
     import torch
 
     with atomic_path(path, record) as tmp:

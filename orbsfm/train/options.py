@@ -8,8 +8,7 @@ from typing import Any, Mapping
 
 from orbsfm.errors import InvalidValueError, dataclass_from_mapping
 from orbsfm.models.loss_options import RELEASED_LOSS, LossOptions
-
-POSENETS = ("baseline", "concat", "attention")
+from orbsfm.models.options import NetworkOptions
 LR_SCHEDULES = ("constant", "cosine")
 FLIP_CX = ("w-1-cx", "w-cx")
 DEPTH_BATCHES = ("snippet", "frame")
@@ -34,9 +33,10 @@ class DensifyOptions:
 
 
 @dataclass(frozen=True)
-class RunOptions:
-    """One training run. Paper settings: attention PoseNet, ResNet-50 DepthNet,
-    Adam 1e-4, batch 4, 200,000 iterations, horizontal flip, 832x256.
+class RunOptions(NetworkOptions):
+    """One training run: its networks (:class:`~orbsfm.models.options.NetworkOptions`, the
+    fields before ``antisymmetric_ramp``) and the trainer's options. Paper settings: attention
+    PoseNet, ResNet-50 DepthNet, Adam 1e-4, batch 4, 200,000 iterations, horizontal flip, 832x256.
 
     The released code's behaviours beside this project's (``config/kitti.yaml``
     sets the released ones): ``loss`` (:class:`LossOptions`); ``flip_cx``, the
@@ -44,17 +44,10 @@ class RunOptions:
     or ``w-cx`` (released); ``depth_batches``, the DepthNet run on all the
     snippets' frames as one batch (``snippet``) or on one frame position at a
     time, target first (``frame``, released: BatchNorm sees other statistics);
-    ``pose_shared_squeeze``, one 1x1 squeeze conv for both inputs of the
-    attention PoseNet's decoder (released) or one conv each.
+    ``pose_shared_squeeze`` (a network option), one 1x1 squeeze conv for both
+    inputs of the attention PoseNet's decoder (released) or one conv each.
     """
 
-    posenet: str = "attention"
-    depth_encoder: int = 50
-    depth_width: float = 1.0
-    pose_width: float = 1.0
-    pose_scale: tuple[float, float] = (0.01, 0.01)
-    pose_antisymmetric: bool = False
-    pose_mirror: bool = False
     antisymmetric_ramp: tuple[int, int] = (0, 0)
     iterations: int = 200_000
     batch_size: int = 4
@@ -68,7 +61,6 @@ class RunOptions:
     loss: LossOptions = field(default_factory=LossOptions)
     flip_cx: str = "w-1-cx"
     depth_batches: str = "snippet"
-    pose_shared_squeeze: bool = False
     weights: LossWeights = field(default_factory=LossWeights)
     densify: DensifyOptions = field(default_factory=DensifyOptions)
     val_every: int = 1000
@@ -80,15 +72,7 @@ class RunOptions:
     pretrained: str | None = None
 
     def __post_init__(self) -> None:
-        if self.posenet not in POSENETS:
-            raise InvalidValueError(f"posenet must be one of {POSENETS}, got {self.posenet!r}")
-        if self.depth_encoder not in (18, 50):
-            raise InvalidValueError(f"depth_encoder must be 18 or 50, got {self.depth_encoder}")
-        if self.depth_width != 1.0 and self.depth_encoder != 18:
-            raise InvalidValueError(f"depth_width applies to the ResNet-18 DepthNet only, got depth_encoder {self.depth_encoder}")
-        object.__setattr__(self, "pose_scale", tuple(float(v) for v in self.pose_scale))
-        if len(self.pose_scale) != 2 or min(self.pose_scale) <= 0:
-            raise InvalidValueError(f"pose_scale must be [translation, rotation], both > 0, got {self.pose_scale!r}")
+        super().__post_init__()
         object.__setattr__(self, "antisymmetric_ramp", tuple(int(v) for v in self.antisymmetric_ramp))
         if len(self.antisymmetric_ramp) != 2 or not 0 <= self.antisymmetric_ramp[0] <= self.antisymmetric_ramp[1]:
             raise InvalidValueError(f"antisymmetric_ramp must be [start, end] iterations, 0 <= start <= end, "
@@ -132,10 +116,6 @@ class RunOptions:
         if iteration >= end:
             return 1.0
         return 0.0 if iteration < start else (iteration - start) / (end - start)
-
-    @property
-    def uses_orb(self) -> bool:
-        return self.posenet != "baseline"
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> "RunOptions":

@@ -26,7 +26,7 @@ import torch
 from orbsfm.data.snippets import SnippetDataset, normalize_rgb
 from orbsfm.errors import OrbsfmError
 from orbsfm.orb.dense import densify_batch
-from orbsfm.tools.device import pick_device
+from orbsfm.models.build import pick_device
 from orbsfm.train.checkpoint import load_checkpoint, save_checkpoint
 from orbsfm.train.options import RunOptions
 from orbsfm.train.sampler import IterationBatchSampler

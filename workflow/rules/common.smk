@@ -16,10 +16,10 @@ envvars:
 os.environ["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
 
 from orbsfm.config import imported_networks, seed_runs, training_runs, validate_config
-from orbsfm.evaluate.protocol import protocol as evaluation_protocol
+from orbsfm.protocol import protocol as evaluation_protocol
 from orbsfm.tables.spec import ground_truth_path, slug, soa_settings, table_config, table_specs
 from orbsfm.orb.params import OrbParams, orb_id
-from orbsfm.tools.sources import stage_sources
+from orbsfm.provenance.sources import stage_sources
 
 # Snakemake's validate() prints jsonschema's message without the key path; ours names it.
 validate_config(config, source="config")
@@ -36,7 +36,7 @@ ORB_ID = orb_id(ORB)
 
 
 def sources(entry):
-    """The package files a stage runs (see orbsfm/tools/sources.py), as paths
+    """The package files a stage runs (see orbsfm/provenance/sources.py), as paths
     beside this Snakefile, so they resolve from any --directory."""
     return [str(Path(workflow.basedir) / p) for p in stage_sources(entry)]
 

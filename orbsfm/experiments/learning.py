@@ -147,7 +147,7 @@ def score_routes(pose_net, routes: Sequence[tuple[str, Path, Path]], densify: Ma
                  ) -> list[RouteScore]:
     """Predict every route with ``pose_net`` (through :func:`predict_trajectory`) and score it."""
     from orbsfm.core.trajectory import ate, constant_velocity, total_turn
-    from orbsfm.evaluate.protocol import PAPER_ALIGNMENT
+    from orbsfm.protocol import PAPER_ALIGNMENT
     from orbsfm.data.snippets import SnippetDataset
     from orbsfm.infer.trajectory import predict_trajectory
     from orbsfm.io.store import open_prepared

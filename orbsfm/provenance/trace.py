@@ -12,7 +12,7 @@ would produce today. Artifacts shared by many rows (the training stores) are
 stored and hashed once: the file is a graph, ``rows`` point into it.
 
 Digests come from the sidecars each command left beside its outputs
-(:mod:`orbsfm.io.digests`), trusted while size and modification time match:
+(:mod:`orbsfm.provenance.sidecars`), trusted while size and modification time match:
 a table build reads no artifact's bytes, only those of small files without a
 sidecar (``rehash=True`` hashes everything, as before sidecars). Each
 artifact also keeps ``made_from``, the input digests its producer recorded.
@@ -34,8 +34,8 @@ from typing import Any, Mapping, Sequence
 import yaml
 
 from orbsfm.errors import InputError
-from orbsfm.io.digests import DigestBook
-from orbsfm.tables.hashing import content_hash
+from orbsfm.provenance.sidecars import DigestBook
+from orbsfm.provenance.hashing import content_hash
 
 FORMAT_VERSION = 1
 
@@ -234,7 +234,7 @@ class ProvenanceGraph:
 
 def code_version() -> dict[str, Any]:
     import orbsfm
-    from orbsfm.tools.provenance import git_commit
+    from orbsfm.provenance.versions import git_commit
 
     commit = git_commit()
     return {"orbsfm": orbsfm.__version__, "git_commit": commit.removesuffix("-dirty") if commit else None,

@@ -21,7 +21,8 @@ store), ``size`` is the total bytes of its files and ``mtime_ns`` a fingerprint
 of every file's path, size and modification time (:func:`stat_key`).
 
 The sidecar is written right after its output is renamed into place (both by
-:func:`orbsfm.io.atomic.atomic_path`), and any earlier sidecar is removed
+:func:`orbsfm.io.atomic.atomic_path`, through :class:`Recording`, its rename hook), and any
+earlier sidecar is removed
 before that rename: a kill between the two leaves an output without a
 sidecar (hashed when next needed), never a sidecar that describes other bytes.
 
@@ -42,13 +43,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-SUFFIX = ".digest.json"
+from orbsfm.io.atomic import SIDECAR_SUFFIX as SUFFIX, sidecar_path, write_text
+from orbsfm.provenance.hashing import SNAKEMAKE_FLAG, content_hash
+from orbsfm.provenance.versions import git_commit
 
-
-def sidecar_path(path: str | Path) -> Path:
-    """Where the digest sidecar of ``path`` lives: ``{path}.digest.json`` beside it."""
-    p = Path(path)
-    return p.with_name(p.name + SUFFIX)
+__all__ = ["SUFFIX", "Digest", "DigestBook", "Recording", "producer", "read_sidecar", "sidecar_path", "stat_key",
+           "trusted_sidecar", "write_sidecar"]
 
 
 def stat_key(path: str | Path) -> tuple[int, int]:
@@ -60,8 +60,6 @@ def stat_key(path: str | Path) -> tuple[int, int]:
         FileNotFoundError: ``path`` does not exist.
     """
     import hashlib
-
-    from orbsfm.tables.hashing import SNAKEMAKE_FLAG
 
     p = Path(path)
     st = p.stat()
@@ -171,8 +169,6 @@ class DigestBook:
 
     def digest(self, path: str | Path) -> str:
         """``sha256:<hex>`` of ``path``."""
-        from orbsfm.tables.hashing import content_hash
-
         key = _key(path)
         if key in self._digests:
             return self._digests[key]
@@ -204,8 +200,6 @@ class DigestBook:
             return
         d.size, d.mtime_ns = stat
         try:
-            from orbsfm.io.atomic import write_text
-
             write_text(sidecar_path(key), d.to_json())
         except OSError:  # a read-only folder: the next reader hashes again
             return
@@ -224,16 +218,16 @@ class DigestBook:
 def producer(command: str) -> dict[str, Any]:
     """Who writes a sidecar: the orbsfm command, the package version and the git commit."""
     import orbsfm
-    from orbsfm.tools.provenance import git_commit
 
     return {"command": command, "orbsfm": orbsfm.__version__, "git_commit": git_commit()}
 
 
 @dataclass
 class Recording:
-    """What :func:`orbsfm.io.atomic.atomic_path` needs to leave a sidecar beside its output:
-    the producing command and the input paths (their digests are looked up once, in
-    :meth:`entries`, and shared by every output of the command)."""
+    """What :func:`orbsfm.io.atomic.atomic_path` needs to leave a sidecar beside its output
+    (its :class:`~orbsfm.io.atomic.RenameHook`): the producing command and the input paths
+    (their digests are looked up once, in :meth:`entries`, and shared by every output of
+    the command)."""
 
     command: str
     inputs: Iterable[str | Path] = ()
@@ -251,11 +245,18 @@ class Recording:
             self._producer = producer(self.command)
         return self._producer
 
+    def prepare(self, tmp: Path) -> str:
+        """The finished content's digest, before the rename (a folder's hash reads relative
+        paths only: the same after it)."""
+        return content_hash(tmp)
+
+    def seal(self, out: Path, prepared: str) -> None:
+        """Write ``out``'s sidecar, once ``out`` is in place."""
+        write_sidecar(out, prepared, self)
+
 
 def write_sidecar(out: str | Path, sha256: str, recording: Recording) -> None:
     """Write the sidecar of ``out`` (already in place), atomically."""
-    from orbsfm.io.atomic import write_text
-
     size, mtime = stat_key(out)
     d = Digest(str(out), size, mtime, sha256, recording.producer(), recording.entries())
     write_text(sidecar_path(out), d.to_json())

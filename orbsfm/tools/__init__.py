@@ -1,1 +1,0 @@
-"""I/O-side helpers shared by stages: provenance records, source tracking."""
