@@ -20,11 +20,11 @@ more by its first reader, and by nobody after. Of a folder (a zarr
 store), ``size`` is the total bytes of its files and ``mtime_ns`` a fingerprint
 of every file's path, size and modification time (:func:`stat_key`).
 
-The sidecar is written right after its output is renamed into place (both by
-:func:`orbsfm.io.atomic.atomic_path`, through :class:`Recording`, its rename hook), and any
-earlier sidecar is removed
-before that rename: a kill between the two leaves an output without a
-sidecar (hashed when next needed), never a sidecar that describes other bytes.
+The sidecar is written right after its output is renamed into place, and any
+earlier sidecar is removed before that rename, both by
+:func:`orbsfm.io.atomic.atomic_path` (the sidecar through :class:`Recording`, its
+rename hook): a kill between the two leaves an output without a sidecar (hashed
+when next needed), never a sidecar that describes other bytes.
 
 ``inputs`` records the digests of what the output was made from, taken from
 the inputs' own sidecars where those are trusted and hashed otherwise (raw
