@@ -428,3 +428,42 @@ def test_orb_posenets_through_keypoint_maps_equal_the_dense_variants_to_the_bit(
     grads_old = torch.autograd.grad(sum(p.square().sum() for p in old), list(net.parameters()))
     assert all(torch.equal(a, b) for a, b in zip(new, old))
     assert all(torch.equal(a, b) for a, b in zip(grads_new, grads_old))
+
+
+def test_the_narrow_resnet_is_torchvisions_block_for_block_to_the_bit(monkeypatch):
+    """Our BasicBlock against torchvision's in the same stack: the same seeded weights, the same
+    outputs and gradients (so the synthetic default's runs need no torchvision import)."""
+    import torchvision.models.resnet as tv
+
+    import orbsfm.models.encoders as enc
+
+    def built(seed):
+        torch.manual_seed(seed)
+        net = enc.ResNetEncoder(18, 6, width=0.25)
+        x = torch.randn(2, 6, 64, 128, requires_grad=True)
+        out = net(x)
+        sum(o.square().mean() for o in out).backward()
+        return net, out, x.grad
+
+    ours, out_ours, grad_ours = built(3)
+    monkeypatch.setattr(enc, "BasicBlock", tv.BasicBlock)
+    ref, out_ref, grad_ref = built(3)
+    assert type(ref.layer2[0]) is tv.BasicBlock and type(ours.layer2[0]) is not tv.BasicBlock
+    a, b = ours.state_dict(), ref.state_dict()
+    assert list(a) == list(b) and all(torch.equal(a[k], b[k]) for k in a)
+    assert all(torch.equal(p, q) for p, q in zip(out_ours, out_ref))
+    assert torch.equal(grad_ours, grad_ref)
+    assert all(torch.equal(p.grad, q.grad) for p, q in zip(ours.parameters(), ref.parameters()))
+
+
+def test_the_synthetic_defaults_networks_are_built_without_importing_torchvision():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = ("import sys; from orbsfm.models.build import build_networks; from orbsfm.train.options import RunOptions; "
+            "build_networks(RunOptions(posenet='attention', depth_encoder=18, depth_width=0.25, pose_width=0.25)); "
+            "print('torchvision' in sys.modules, 'torch._dynamo' in sys.modules)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=Path(__file__).resolve().parents[1], check=True)
+    assert res.stdout.split() == ["False", "False"]

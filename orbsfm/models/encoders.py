@@ -1,7 +1,8 @@
 """ResNet encoders returning the five feature maps used by the decoders.
 
 As in monodepth2 / SC-SfMLearner (``networks/resnet_encoder.py``): a torchvision
-ResNet built with ``weights=None`` (nothing is ever downloaded), its first conv
+ResNet built with ``weights=None`` (nothing is ever downloaded; narrower ones are
+torchvision's layout at other widths, :class:`BasicBlock`), its first conv
 widened to ``in_channels`` when several frames (or ORB maps) are stacked, and
 its pooling/classifier head removed. ImageNet initialisation comes only from a
 local torchvision state-dict file.
@@ -17,7 +18,6 @@ from pathlib import Path
 
 import torch
 import torch.nn.functional as F
-import torchvision
 from torch import nn
 
 from orbsfm.errors import InvalidValueError
@@ -191,14 +191,48 @@ class KeypointMaps:
         return KeypointMaps(out_dense, (k * b, c, h, w), bi, yi, xi, feats)
 
 
+class BasicBlock(nn.Module):
+    """ResNet's basic residual block (He et al., 2016) in torchvision's layout.
+
+    ``relu(bn2(conv2(relu(bn1(conv1(x))))) + shortcut(x))``, both convolutions
+    3x3 without bias, ``conv1`` with the block's stride; the shortcut is
+    ``downsample`` (a 1x1 conv and BatchNorm) or the input itself. Submodule
+    names and creation order are torchvision's, so a state dict loads into
+    either and a seeded initialisation gives the same weights (tested).
+    Written here because importing torchvision costs each process 2-3 s (it
+    loads ``torch._dynamo``), a third of an inference job at the synthetic
+    default's size; the full-width encoders still come from torchvision.
+
+    Args:
+        inplanes, planes: input and output channels.
+        stride: of ``conv1`` (and of ``downsample``, which the caller builds).
+        downsample: the shortcut's module, or None for the identity.
+    """
+
+    def __init__(self, inplanes: int, planes: int, stride: int = 1, downsample: nn.Module | None = None) -> None:
+        super().__init__()
+        self.conv1 = nn.Conv2d(inplanes, planes, kernel_size=3, stride=stride, padding=1, bias=False)
+        self.bn1 = nn.BatchNorm2d(planes)
+        self.relu = nn.ReLU(inplace=True)
+        self.conv2 = nn.Conv2d(planes, planes, kernel_size=3, padding=1, bias=False)
+        self.bn2 = nn.BatchNorm2d(planes)
+        self.downsample = downsample
+        self.stride = stride
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, inplanes, H, W) -> (B, planes, H / stride, W / stride)."""
+        out = self.bn2(self.conv2(self.relu(self.bn1(self.conv1(x)))))
+        out += x if self.downsample is None else self.downsample(x)
+        return self.relu(out)
+
+
 def _narrow_resnet(blocks: tuple[int, ...], base: int) -> nn.Module:
     """torchvision's BasicBlock ResNet with ``base`` channels in place of 64.
 
     torchvision's ``ResNet`` fixes 64 channels, so the stack is assembled here
-    from its own ``BasicBlock`` with the same module names and initialisation.
+    from :class:`BasicBlock` with torchvision's module names, creation order and
+    initialisation.
     """
-    from torchvision.models.resnet import BasicBlock, conv1x1
-
     net = nn.Module()
     net.conv1 = nn.Conv2d(3, base, kernel_size=7, stride=2, padding=3, bias=False)
     net.bn1 = nn.BatchNorm2d(base)
@@ -209,7 +243,8 @@ def _narrow_resnet(blocks: tuple[int, ...], base: int) -> nn.Module:
         planes, stride = base * 2**i, 1 if i == 0 else 2
         down = None
         if stride != 1 or inplanes != planes:
-            down = nn.Sequential(conv1x1(inplanes, planes, stride), nn.BatchNorm2d(planes))
+            down = nn.Sequential(nn.Conv2d(inplanes, planes, kernel_size=1, stride=stride, bias=False),
+                                 nn.BatchNorm2d(planes))
         layer = [BasicBlock(inplanes, planes, stride, down)] + [BasicBlock(planes, planes) for _ in range(n - 1)]
         setattr(net, f"layer{i + 1}", nn.Sequential(*layer))
         inplanes = planes
@@ -257,8 +292,12 @@ class ResNetEncoder(nn.Module):
                              f"got width {width!r} for ResNet-{depth}")
         name, num_ch_enc = _RESNETS[depth]
         base = int(64 * width)
-        net = (getattr(torchvision.models, name)(weights=None) if width == 1.0
-               else _narrow_resnet(_BLOCKS[depth], base))
+        if width == 1.0:
+            import torchvision  # the full-width networks only: its import costs a process 2-3 s
+
+            net = getattr(torchvision.models, name)(weights=None)
+        else:
+            net = _narrow_resnet(_BLOCKS[depth], base)
         if sparse_from is not None:
             conv1 = SparseInputConv2d(in_channels, base, kernel_size=7, stride=2, padding=3, bias=False,
                                       dense_channels=sparse_from, flag_channels=flag_channels)
