@@ -148,6 +148,15 @@ def test_the_soa_loop_builds_and_steps_adam_as_each_setting_says(scene, monkeypa
         assert (rec.selected[rec.adapted] == 2).all()
 
 
+@pytest.mark.parametrize("selective", [True, False])
+def test_the_batchnorm_only_control_builds_no_optimizer(scene, monkeypatch, selective):
+    count = _AdamCount(monkeypatch)  # Adam's import of torch._dynamo costs a job 2-4 s
+    _, rec = _run(scene, SoaOptions(iterations=0, selective=selective, reset_optimizer="snippet",
+                                    unselected_update="drop_last"))
+    assert (count.built, count.steps) == (0, 0)
+    assert rec.adapted.sum() == FRAMES - 2 and (rec.selected[rec.adapted] == 0).all()
+
+
 def test_without_selection_every_pass_takes_the_pose_of_the_final_weights(scene):
     from orbsfm.infer.trajectory import batch_inputs
 

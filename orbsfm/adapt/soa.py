@@ -148,10 +148,12 @@ def adapt_sequence(depth_net: torch.nn.Module, pose_net: torch.nn.Module, snippe
     for p in params:
         p.requires_grad_(True)
     make_opt = lambda: torch.optim.Adam(params, lr=options.lr)
-    opt = make_opt()
     reset = options.reset_optimizer == "snippet" or (options.reset_optimizer == "when_selective" and options.selective)
     # the released code without selection: a step after every pass, then one more look for the pose
     every_pass = not options.selective and options.unselected_update == "every_pass"
+    # no step (the BatchNorm-only control), no optimizer: building Adam imports torch._dynamo, 2-4 s
+    takes_steps = k > 1 or every_pass
+    opt = make_opt() if takes_steps else None
     uses_orb = getattr(pose_net, "uses_orb", True)
     _set_bn_mode(depth_net, options.batchnorm)
     _set_bn_mode(pose_net, options.batchnorm)
@@ -163,7 +165,7 @@ def adapt_sequence(depth_net: torch.nn.Module, pose_net: torch.nn.Module, snippe
 
     for t in tqdm(range(len(snippets)), desc="adapt", unit="snippet", disable=not progress):
         rgb, net_rgb, orb, K = batch_inputs([snippets[t]], device, densify_options, with_orb=uses_orb)
-        if reset:
+        if reset and takes_steps:
             opt = make_opt()
         best, best_state, best_pose = np.inf, None, None
         for it in range(k):
