@@ -135,7 +135,6 @@ def adapt_sequence(depth_net: torch.nn.Module, pose_net: torch.nn.Module, snippe
     # as one piece beside the paper; the snippet loss and the bookkeeping are outside it.
     from tqdm import tqdm
 
-
     if snippets.length != options.snippet_length:
         raise InvalidValueError(f"snippets have {snippets.length} frames, options say {options.snippet_length}")
     L, k = options.snippet_length, options.iterations + 1  # k = passes here

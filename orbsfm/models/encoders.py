@@ -199,9 +199,10 @@ class BasicBlock(nn.Module):
     ``downsample`` (a 1x1 conv and BatchNorm) or the input itself. Submodule
     names and creation order are torchvision's, so a state dict loads into
     either and a seeded initialisation gives the same weights (tested).
-    Written here because importing torchvision costs each process 2-3 s (it
-    loads ``torch._dynamo``), a third of an inference job at the synthetic
-    default's size; the full-width encoders still come from torchvision.
+    Written here because importing torchvision costs each process seconds (it
+    loads ``torch._dynamo``): an inference job at the synthetic default's size
+    took 9.2 s with it and 4.8 s without (docs/BENCHMARKS.md, "Workflow
+    wall-clock"); the full-width encoders still come from torchvision.
 
     Args:
         inplanes, planes: input and output channels.
@@ -293,7 +294,7 @@ class ResNetEncoder(nn.Module):
         name, num_ch_enc = _RESNETS[depth]
         base = int(64 * width)
         if width == 1.0:
-            import torchvision  # the full-width networks only: its import costs a process 2-3 s
+            import torchvision  # the full-width networks only: its import costs a process seconds
 
             net = getattr(torchvision.models, name)(weights=None)
         else:

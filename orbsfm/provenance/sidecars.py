@@ -43,11 +43,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from orbsfm.io.atomic import SIDECAR_SUFFIX as SUFFIX, sidecar_path, write_text
+from orbsfm.io.atomic import sidecar_path, write_text
 from orbsfm.provenance.hashing import SNAKEMAKE_FLAG, content_hash
 from orbsfm.provenance.versions import git_commit
 
-__all__ = ["SUFFIX", "Digest", "DigestBook", "Recording", "producer", "read_sidecar", "sidecar_path", "stat_key",
+__all__ = ["Digest", "DigestBook", "Recording", "producer", "read_sidecar", "sidecar_path", "stat_key",
            "trusted_sidecar", "write_sidecar"]
 
 
