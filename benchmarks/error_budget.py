@@ -1,0 +1,147 @@
+"""Where a trained PoseNet's ATE comes from: each part of its motion swapped for the truth in turn.
+
+    PYTHONPATH=. OMP_NUM_THREADS=1 .venv/bin/python benchmarks/error_budget.py [--posenets baseline attention]
+        [--seeds 0] [--jobs 2] [--routes validation|test] [--effects JSON] [--set KEY=VALUE ...]
+
+Renders the default's training drives and three unseen routes
+(orbsfm.experiments.learning, as the learning test does), trains each
+(PoseNet, seed) from scratch with config/config.yaml's training defaults, and
+predicts every route. Each frame-to-frame motion is split into rotation,
+direction of travel and distance travelled; the route's ATE (7-DoF, over the
+constant-velocity guess) is then recomputed with one part replaced by the
+truth's, everything else predicted:
+
+- ``ate_ratio``: as predicted;
+- ``true_rotation``: the true rotations with the predicted translations;
+- ``true_direction``: the true direction of travel at the predicted distances;
+- ``true_distance``: the predicted directions at the true distances;
+
+so the part whose replacement lowers the ATE most is the part the training has
+not learned. Also per route: the spread of the frame-to-frame distance over the
+truth's on moving frames (10th, 50th, 90th percentile, at the route's scale),
+the distance predicted while stopped (over the mean moving one), the per-frame
+yaw error (RMS, degrees) and the vertical share of the direction of travel
+(mean t_y / mean t_z: below 0 climbs, above 0 sinks; the truth's beside it).
+One JSON line a (PoseNet, seed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def compose(rel: np.ndarray) -> np.ndarray:
+    """(N-1, 4, 4) frame-to-frame motions -> (N, 4, 4) poses, the first the identity."""
+    out = [np.eye(4)]
+    for m in rel:
+        out.append(out[-1] @ m)
+    return np.stack(out)
+
+
+def budget(pred: np.ndarray, gt: np.ndarray) -> dict:
+    """The error budget of one route (see the module docstring)."""
+    from orbsfm.core.trajectory import ate, constant_velocity, relative_yaw_deg
+    from orbsfm.protocol import PAPER_ALIGNMENT
+
+    guess = ate(constant_velocity(len(gt)), gt, PAPER_ALIGNMENT)
+    rel_p, rel_g = np.linalg.inv(pred[:-1]) @ pred[1:], np.linalg.inv(gt[:-1]) @ gt[1:]
+    t_p, t_g = rel_p[:, :3, 3], rel_g[:, :3, 3]
+    d_p, d_g = np.linalg.norm(t_p, axis=1), np.linalg.norm(t_g, axis=1)
+    scale = d_g.sum() / max(d_p.sum(), 1e-12)
+    unit_p = t_p / np.maximum(d_p, 1e-12)[:, None]
+    unit_g = t_g / np.maximum(d_g, 1e-12)[:, None]
+
+    def swapped(rotation: np.ndarray, translation: np.ndarray) -> float:
+        rel = rel_p.copy()
+        rel[:, :3, :3], rel[:, :3, 3] = rotation, translation
+        return ate(compose(rel), gt, PAPER_ALIGNMENT) / guess
+
+    moving = d_g > 0.05 * d_g.max()
+    ratio = d_p[moving] * scale / d_g[moving]
+    yaw_err = relative_yaw_deg(pred) - relative_yaw_deg(gt)
+    return {
+        "ate_ratio": round(ate(pred, gt, PAPER_ALIGNMENT) / guess, 3),
+        "true_rotation": round(swapped(rel_g[:, :3, :3], t_p), 3),
+        "true_direction": round(swapped(rel_p[:, :3, :3], unit_g * d_p[:, None]), 3),
+        "true_distance": round(swapped(rel_p[:, :3, :3], unit_p * d_g[:, None] / scale), 3),
+        "distance_over_truth_p10_p50_p90": [round(float(v), 2) for v in np.percentile(ratio, [10, 50, 90])],
+        "stopped_distance": round(float(d_p[~moving].mean() / d_p[moving].mean()), 3) if (~moving).any() else None,
+        "yaw_error_rms_deg": round(float(np.sqrt((yaw_err ** 2).mean())), 3),
+        "vertical_share": round(float(t_p[:, 1].mean() / t_p[:, 2].mean()), 3),
+        "vertical_share_gt": round(float(t_g[:, 1].mean() / t_g[:, 2].mean()), 3),
+    }
+
+
+def _train_and_budget(job: tuple[dict, object, str]) -> dict:
+    import time
+    from dataclasses import asdict
+
+    import torch
+
+    from orbsfm.data.snippets import SnippetDataset
+    from orbsfm.infer.trajectory import predict_trajectory
+    from orbsfm.io.store import open_prepared
+    from orbsfm.train.options import RunOptions
+    from orbsfm.train.trainer import Trainer
+
+    torch.set_num_threads(1)
+    values, stores, out = job
+    opt = RunOptions.from_mapping(values)
+    trainer = Trainer(opt, SnippetDataset(stores.train, stores.train_orb if opt.uses_orb else None), None, out,
+                      device="cpu")
+    t0 = time.perf_counter()
+    trainer.train(progress=False)
+    seconds = time.perf_counter() - t0
+    trainer.pose_net.swap_weight = 1.0  # as every stage after training sees it
+    routes = {}
+    for name, prepared, orb in stores.routes:
+        pairs = SnippetDataset([prepared], [orb] if opt.uses_orb else None, length=2)
+        pred = predict_trajectory(trainer.pose_net, pairs, densify_options=asdict(opt.densify))
+        routes[name] = budget(pred, open_prepared(prepared).poses)
+    return {"posenet": opt.posenet, "seed": opt.seed, "iterations": opt.iterations, "train_s": round(seconds, 1),
+            "routes": routes}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--posenets", nargs="+", default=["baseline", "attention"])
+    ap.add_argument("--seeds", nargs="+", type=int, default=[0])
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--routes", choices=("validation", "test"), default="validation")
+    ap.add_argument("--effects", default=None, metavar="JSON",
+                    help="synthetic.effects for the rendered drives and routes (orbsfm/synth/effects.py)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a training default (value parsed as YAML)")
+    args = ap.parse_args()
+
+    from orbsfm.experiments.learning import ROUTE_SEEDS, build_stores
+
+    config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    if args.effects is not None:
+        config["synthetic"]["effects"] = json.loads(args.effects)
+    over = {k: yaml.safe_load(v) for k, _, v in (item.partition("=") for item in args.set)}
+    tmp = Path(tempfile.mkdtemp(prefix="orbsfm-budget-"))
+    try:
+        stores = build_stores(tmp, config, ROUTE_SEEDS[args.routes], base_dir=REPO)
+        jobs = [({**config["training"]["defaults"], **over, "posenet": posenet, "seed": seed,
+                  "checkpoint_every": 10**9}, stores, str(tmp / f"{posenet}-{seed}"))
+                for posenet in args.posenets for seed in args.seeds]
+        with multiprocessing.get_context("fork").Pool(args.jobs) as pool:
+            for result in pool.imap_unordered(_train_and_budget, jobs):
+                print(json.dumps(result), flush=True)
+    finally:
+        shutil.rmtree(tmp)
+
+
+if __name__ == "__main__":
+    main()

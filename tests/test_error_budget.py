@@ -1,0 +1,69 @@
+"""benchmarks/error_budget.py's split of a route's ATE, on trajectories with exactly known errors."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def error_budget():
+    spec = importlib.util.spec_from_file_location("error_budget", REPO / "benchmarks" / "error_budget.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def motion(yaw_deg: float, t: np.ndarray) -> np.ndarray:
+    """A frame-to-frame motion: a yaw about the camera's y axis, then the translation t."""
+    a = np.radians(yaw_deg)
+    m = np.eye(4)
+    m[:3, :3] = [[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]]
+    m[:3, 3] = t
+    return m
+
+
+def route() -> list[np.ndarray]:
+    """60 frames: 1 m a frame, a stop (frames 20-29), a 90-degree right turn over frames 35-50."""
+    speeds = np.r_[np.ones(20), np.zeros(10), np.ones(29)]
+    yaws = np.where((np.arange(59) >= 35) & (np.arange(59) < 50), 6.0, 0.0)
+    return [motion(y, [0, 0, s]) for y, s in zip(yaws, speeds)]
+
+
+def test_the_truth_has_no_error_and_the_swaps_are_exact(error_budget):
+    gt = error_budget.compose(route())
+    b = error_budget.budget(gt, gt)
+    assert b["ate_ratio"] == b["true_rotation"] == b["true_direction"] == b["true_distance"] == 0
+    assert b["distance_over_truth_p10_p50_p90"] == [1.0, 1.0, 1.0]
+    assert b["stopped_distance"] == 0 and b["yaw_error_rms_deg"] == 0 and b["vertical_share"] == 0
+
+
+def test_each_part_replaced_by_the_truth_removes_exactly_its_error(error_budget):
+    rng = np.random.default_rng(0)
+    true = route()
+    gt = error_budget.compose(true)
+    # wrong distances only (x 0.5-2, and 0.2 m a frame while stopped): the true distances undo it
+    factors = rng.uniform(0.5, 2.0, len(true))
+    noisy_distance = [motion(np.degrees(np.arctan2(m[0, 2], m[2, 2])),
+                            m[:3, 3] * f if m[2, 3] else np.array([0, 0, 0.2])) for m, f in zip(true, factors)]
+    b = error_budget.budget(error_budget.compose(noisy_distance), gt)
+    assert b["ate_ratio"] > 0.05 and b["true_distance"] < 1e-6
+    assert b["true_rotation"] > 0.05 and b["true_direction"] > 0.05
+    assert b["stopped_distance"] == pytest.approx(0.2 / np.mean(factors[np.r_[0:20, 30:59]]), rel=0.05)
+    assert b["yaw_error_rms_deg"] < 1e-9
+    # wrong yaws only: the true rotations undo it
+    noisy_yaw = [motion(np.degrees(np.arctan2(m[0, 2], m[2, 2])) * 0.7, m[:3, 3]) for m in true]
+    b = error_budget.budget(error_budget.compose(noisy_yaw), gt)
+    assert b["ate_ratio"] > 0.05 and b["true_rotation"] < 1e-6 and b["true_distance"] > 0.05
+    assert b["yaw_error_rms_deg"] == pytest.approx(6.0 * 0.3 * np.sqrt(15 / 59), abs=5e-4)  # rounded to 3 places
+    # a sinking direction only (10 % of the travel down, +y): the true direction undoes it
+    sinking = [motion(np.degrees(np.arctan2(m[0, 2], m[2, 2])),
+                      np.array([0, 0.1, 1.0]) / np.hypot(0.1, 1.0) * m[2, 3]) for m in true]
+    b = error_budget.budget(error_budget.compose(sinking), gt)
+    assert b["true_direction"] < 1e-6 and b["true_distance"] > 0.01
+    assert b["vertical_share"] == pytest.approx(0.1, abs=1e-3) and b["vertical_share_gt"] == 0
