@@ -2,6 +2,7 @@
 
     PYTHONPATH=. OMP_NUM_THREADS=1 .venv/bin/python benchmarks/error_budget.py [--posenets baseline attention]
         [--seeds 0] [--jobs 2] [--routes validation|test] [--effects JSON] [--set KEY=VALUE ...]
+        [--drives NNNN ...] [--train-drives 8] [--config DOTTED.KEY=VALUE ...]
 
 Renders the default's training drives and three unseen routes
 (orbsfm.experiments.learning, as the learning test does), trains each
@@ -22,7 +23,13 @@ truth's on moving frames (10th, 50th, 90th percentile, at the route's scale),
 the distance predicted while stopped (over the mean moving one), the per-frame
 yaw error (RMS, degrees) and the vertical share of the direction of travel
 (mean t_y / mean t_z: below 0 climbs, above 0 sinks; the truth's beside it).
-One JSON line a (PoseNet, seed).
+One JSON line a (PoseNet, seed). ``--train-drives K`` also budgets the first K
+training drives (seen in training: a gap between them and the unseen routes is
+one of generalisation, not of fitting); ``--drives`` replaces the config's
+list of KITTI-raw drives to render and train on (more drives, more variety);
+``--config`` sets any value of config/config.yaml by its dotted path (for example
+``synthetic.kitti_raw.frames=100 datasets.kitti_raw.min_speed_mps=0``: longer
+training drives with their stops kept).
 """
 
 from __future__ import annotations
@@ -95,7 +102,7 @@ def _train_and_budget(job: tuple[dict, object, str]) -> dict:
     from orbsfm.train.trainer import Trainer
 
     torch.set_num_threads(1)
-    values, stores, out = job
+    values, stores, out, train_drives = job
     opt = RunOptions.from_mapping(values)
     trainer = Trainer(opt, SnippetDataset(stores.train, stores.train_orb if opt.uses_orb else None), None, out,
                       device="cpu")
@@ -108,6 +115,10 @@ def _train_and_budget(job: tuple[dict, object, str]) -> dict:
         pairs = SnippetDataset([prepared], [orb] if opt.uses_orb else None, length=2)
         pred = predict_trajectory(trainer.pose_net, pairs, densify_options=asdict(opt.densify))
         routes[name] = budget(pred, open_prepared(prepared).poses)
+    for prepared, orb in list(zip(stores.train, stores.train_orb))[:train_drives]:
+        pairs = SnippetDataset([prepared], [orb] if opt.uses_orb else None, length=2)
+        pred = predict_trajectory(trainer.pose_net, pairs, densify_options=asdict(opt.densify))
+        routes[f"train:{prepared.stem}"] = budget(pred, open_prepared(prepared).poses)
     return {"posenet": opt.posenet, "seed": opt.seed, "iterations": opt.iterations, "train_s": round(seconds, 1),
             "routes": routes}
 
@@ -122,6 +133,12 @@ def main() -> None:
                     help="synthetic.effects for the rendered drives and routes (orbsfm/synth/effects.py)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a training default (value parsed as YAML)")
+    ap.add_argument("--drives", nargs="+", default=None, metavar="NNNN",
+                    help="the KITTI-raw drives to render and train on (default: config/config.yaml's)")
+    ap.add_argument("--train-drives", type=int, default=0, metavar="K",
+                    help="also budget the first K training drives")
+    ap.add_argument("--config", nargs="+", default=[], metavar="DOTTED.KEY=VALUE",
+                    help="set a value of config/config.yaml by its dotted path (value parsed as YAML)")
     args = ap.parse_args()
 
     from orbsfm.experiments.learning import ROUTE_SEEDS, build_stores
@@ -129,12 +146,23 @@ def main() -> None:
     config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
     if args.effects is not None:
         config["synthetic"]["effects"] = json.loads(args.effects)
+    if args.drives is not None:
+        config["synthetic"]["kitti_raw"]["drives"] = args.drives
+    for item in args.config:
+        key, _, value = item.partition("=")
+        *parents, leaf = key.split(".")
+        node = config
+        for name in parents:
+            node = node[name]
+        if leaf not in node:
+            raise SystemExit(f"--config {item}: config/config.yaml has no {key}")
+        node[leaf] = yaml.safe_load(value)
     over = {k: yaml.safe_load(v) for k, _, v in (item.partition("=") for item in args.set)}
     tmp = Path(tempfile.mkdtemp(prefix="orbsfm-budget-"))
     try:
         stores = build_stores(tmp, config, ROUTE_SEEDS[args.routes], base_dir=REPO)
         jobs = [({**config["training"]["defaults"], **over, "posenet": posenet, "seed": seed,
-                  "checkpoint_every": 10**9}, stores, str(tmp / f"{posenet}-{seed}"))
+                  "checkpoint_every": 10**9}, stores, str(tmp / f"{posenet}-{seed}"), args.train_drives)
                 for posenet in args.posenets for seed in args.seeds]
         with multiprocessing.get_context("fork").Pool(args.jobs) as pool:
             for result in pool.imap_unordered(_train_and_budget, jobs):
