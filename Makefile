@@ -10,6 +10,8 @@ CORES  ?= all
 export ORBSFM_REFERENCE_DIR ?= $(abspath ../shared/reference)
 # rules call `orbsfm`: the venv's bin comes first, activated or not
 export PATH := $(abspath $(BIN)):$(PATH)
+# every job and test process imports torch: let Python keep the bytecode it compiles (below, at test)
+unexport PYTHONDONTWRITEBYTECODE
 
 .PHONY: venv slurm-venv demo all test test-fast lint bench clean
 
@@ -55,7 +57,10 @@ all: $(STAMP)
 # other two learning runs and SOA; the unit tests fill in. The SLURM test starts a one-node
 # cluster (tests/cluster/slurm_up.sh; root, apt-get) and runs the runner venv.
 # --no-compile (above): pip byte-compiles the 10,000 files of the venv at install, about a
-# minute of a fresh set-up; Python compiles what it imports, once, on first use.
+# minute of a fresh set-up; Python compiles what it imports, once, on first use, and keeps it
+# in __pycache__ -- unless PYTHONDONTWRITEBYTECODE is set (as on the project's VMs), when every
+# process compiles torch's and Snakemake's sources again: 3.4 s against 1.7 s an `import torch`,
+# 6.1 s against 2.0 s a dry run of the tiny DAG (docs/BENCHMARKS.md, "The test suite").
 test: $(STAMP) $(SLURM_STAMP)
 	$(BIN)/python -m pytest -q -n 3 --dist loadfile --no-loadscope-reorder
 
