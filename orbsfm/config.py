@@ -10,7 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping
 
-from orbsfm.errors import ConfigError
+from orbsfm.errors import ConfigError, InputError
+from orbsfm.io.readers import read_yaml
 
 # the networks of the authors' released checkpoints, the default of an `imported:` run
 RELEASED_NETWORKS = {"posenet": "attention", "depth_encoder": 50}
@@ -72,16 +73,10 @@ _FILE_KEYS = (
 
 
 def load_yaml(path: str | Path) -> Any:
-    import yaml
-
-    path = Path(path)
     try:
-        with path.open() as f:
-            return yaml.safe_load(f)
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: config file does not exist") from None
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{path}: not valid YAML: {e}") from None
+        return read_yaml(path, "config file")
+    except InputError as e:
+        raise ConfigError(str(e)) from None
 
 
 def _key_path(parts: Any) -> str:

@@ -67,3 +67,12 @@ def dataclass_from_mapping(cls: type, values: "dict", what: str, nested: "dict[s
         if isinstance(values.get(name), Mapping):  # a nested class with its own key check uses it
             values[name] = sub.from_mapping(values[name]) if hasattr(sub, "from_mapping") else sub(**values[name])
     return cls(**values)
+
+
+def describe(e: BaseException, limit: int = 160) -> str:
+    """``"Type: first line of the message"`` of a library's exception, at most ``limit``
+    characters: what goes in brackets after an :class:`InputError`'s own words (torch's
+    unpickling errors run to twenty lines)."""
+    lines = [line.strip() for line in str(e).splitlines() if line.strip()]
+    text = f"{type(e).__name__}: {lines[0]}" if lines else type(e).__name__
+    return text if len(text) <= limit else text[: limit - 3].rstrip() + "..."

@@ -6,6 +6,7 @@ import json
 
 import pytest
 
+from conftest import REPO
 from orbsfm.cli.main import main
 
 MISSING = "no/such/file"
@@ -94,3 +95,238 @@ def test_every_subcommand_has_a_bad_input_case():
     assert commands == covered
     synth = next(a for a in sub.choices["synth"]._actions if a.dest == "layout")
     assert {f"synth {c}" for c in synth.choices} <= set(CASES)
+
+
+# --- malformed files: every file that every subcommand reads -----------------------------------
+#
+# Each case damages one file of an otherwise good set of inputs (the tiny world's trees, a
+# prepared and an ORB store of odometry 00, a one-step training run, its pose files), runs the
+# command in-process, and restores the file. The damage is what a user meets: a download cut
+# short (a text file or an image truncated to half its bytes), an editor's slip in JSON or
+# YAML, a store whose metadata is not JSON, a checkpoint or HDF5 file of other bytes.
+# `orbsfm table` and `orbsfm audit` read a built DAG's files: tests/test_workflow.py,
+# test_the_table_and_audit_commands_name_a_malformed_input (READS names them too).
+
+READS = {  # what each subcommand reads: a case below for each (table, audit: test_workflow.py)
+    "synth": ["config YAML"],
+    "prepare": ["kitti-raw calib_cam_to_cam.txt", "kitti-raw calib_velo_to_cam.txt", "kitti-raw calib_imu_to_velo.txt",
+                "kitti-raw timestamps.txt", "kitti-raw OXTS packet", "kitti-raw image", "kitti-raw static-frame list",
+                "kitti-odometry calib.txt", "kitti-odometry times.txt", "kitti-odometry poses", "kitti-odometry image",
+                "vkitti2 intrinsic.txt", "vkitti2 extrinsic.txt", "vkitti2 image"],
+    "manifest": ["store", "test scenes", "mapping YAML"],
+    "orb": ["store"],
+    "train": ["manifest JSON", "manifest without its keys", "prepared store", "ORB store", "work state checkpoint",
+              "work state log.csv"],
+    "infer": ["checkpoint", "store", "ORB store"],
+    "adapt": ["checkpoint", "store", "ORB store"],
+    "evaluate": ["gt poses", "predicted poses", "store"],
+    "info": ["store"],
+    "export-poses": ["store"],
+    "constant-velocity": ["store"],
+    "check-config": ["config YAML"],
+    "table": ["metric JSON", "HDF5 record", "training config YAML", "store metadata", "paper YAML"],
+    "audit": ["provenance JSON"],
+    "import-checkpoint": ["released pose weights", "released depth weights"],
+    "plot-trajectories": ["gt poses", "predicted poses"],
+    "plot-attention": ["checkpoint", "store", "ORB store"],
+}
+IN_WORKFLOW_TEST = ("table", "audit")
+
+
+def truncate(path):
+    """Half the bytes: a copy or download cut short."""
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+
+
+def garbage(path):
+    path.write_bytes(b"\x00\x93NUMPY-like garbage, not what the reader expects\xff" * 8)
+
+
+def bad_json(path):
+    path.write_text('{"train": ["00"], val: []}')  # the issue's example: a key without quotes
+
+
+def bad_yaml(path):
+    path.write_text("training:\n  defaults: {lr: 1e-3\n  seeds: [0]\n")
+
+
+def keyless_json(path):
+    path.write_text('{"stores": []}')
+
+
+def bad_zarr(store):
+    (store / "zarr.json").write_text('{"zarr_format": 3, "node_type": "group", "attributes": {')
+
+
+def bad_csv(path):
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join([*lines[:-1], lines[-1].rsplit(",", 3)[0]]) + "\n")  # the last row cut short
+
+
+@pytest.fixture(scope="module")
+def good(tiny_trees, tmp_path_factory):
+    """Good inputs for every command: the tiny trees, stores of odometry 00, a one-step run."""
+    import yaml
+
+    from orbsfm.io import kitti_odometry
+    from orbsfm.orb.extract import extract_sequence
+    from orbsfm.orb.params import OrbParams
+    from orbsfm.prepare.stage import prepare_sequence
+
+    root = tmp_path_factory.mktemp("good")
+    prep, orb = root / "prepared" / "00.zarr", root / "orb" / "00.zarr"
+    prepare_sequence(kitti_odometry.read_sequence(tiny_trees["kitti_odometry"], "00", 2), prep, (128, 64),
+                     progress=False)
+    extract_sequence(prep, orb, OrbParams(nlevels=3, edge_threshold=8, patch_size=15), progress=False)
+    manifest = root / "manifest.json"
+    manifest.write_text(json.dumps({"train": ["00"], "val": []}))
+    options = json.dumps({"posenet": "attention", "depth_encoder": 18, "depth_width": 0.25, "pose_width": 0.25, "iterations": 1,
+                          "batch_size": 1, "checkpoint_every": 1, "val_every": 10**6})
+    train = ["train", "--manifest", str(manifest), "--prepared-dir", str(prep.parent), "--orb-dir", str(orb.parent),
+             "--options", options, "--out", str(root / "run"), "--threads", "1"]
+    assert main(["-q", *train]) == 0
+    gt = root / "gt.txt"
+    assert main(["-q", "export-poses", "--store", str(prep), "--out", str(gt)]) == 0
+    pred = root / "pred.txt"
+    assert main(["-q", "constant-velocity", "--store", str(prep), "--out", str(pred)]) == 0
+    config = root / "config.yaml"
+    config.write_text(yaml.safe_dump(yaml.safe_load((REPO / ".test" / "config" / "config.yaml").read_text())))
+    static = root / "static_frames.txt"
+    static.write_text("2011_09_26 2011_09_26_drive_0001 0000000001\n")
+    return {"root": root, "trees": tiny_trees, "prep": prep, "orb": orb, "manifest": manifest, "train": train,
+            "checkpoint": root / "run" / "checkpoint_best.pt", "gt": gt, "pred": pred, "config": config,
+            "static": static}
+
+
+def _malformed_cases(g):
+    """{case: (argv, the file damaged, how, the path the message names)}."""
+    raw = g["trees"]["kitti_raw"]
+    date, drive = raw / "2011_09_26", raw / "2011_09_26" / "2011_09_26_drive_0001_sync"
+    odo, vk = g["trees"]["kitti_odometry"], g["trees"]["vkitti2"] / "Scene01" / "clone"
+    out = g["root"] / "out"
+    prep_raw = ["prepare", "kitti-raw", "--root", str(raw), "--drive", "2011_09_26_drive_0001", "--camera", "02",
+                "--size", "128x64", "--out", str(out / "r.zarr")]
+    prep_odo = ["prepare", "kitti-odometry", "--root", str(odo), "--sequence", "00", "--size", "128x64",
+                "--out", str(out / "o.zarr")]
+    prep_vk = ["prepare", "vkitti2", "--root", str(g["trees"]["vkitti2"]), "--scene", "01", "--condition", "clone",
+               "--size", "128x64", "--out", str(out / "v.zarr")]
+    speed = ["--min-speed", "0"]
+    ck, prep, orb, gt, pred = g["checkpoint"], g["prep"], g["orb"], g["gt"], g["pred"]
+    infer = ["infer", "--checkpoint", str(ck), "--store", str(prep), "--orb", str(orb), "--out", str(out / "p.txt")]
+    adapt = ["adapt", "--checkpoint", str(ck), "--store", str(prep), "--orb", str(orb), "--out", str(out / "a.txt"),
+             "--options", '{"iterations": 1}']
+    attention = ["plot-attention", "--checkpoint", str(ck), "--store", str(prep), "--orb", str(orb), "--frames", "0",
+                 "--intervals", "1", "--out", str(out / "att.png")]
+    evaluate = ["evaluate", "--gt", str(gt), "--pred", str(pred), "--store", str(prep), "--lengths", "1"]
+    trajectories = ["plot-trajectories", "--gt", str(gt), "--pred", f"cv={pred}", "--out", str(out / "t.png")]
+    manifest = ["manifest", "--stores", str(prep), "--drives", "2011_09_26_drive_0001", "--cameras", "02",
+                "--test-scenes", str(REPO / "config" / "splits" / "eigen_test_scenes.txt"), "--val-fraction", "0",
+                "--seed", "0", "--mapping", str(REPO / "config" / "splits" / "odometry_to_raw.yaml"),
+                "--out", str(out / "m.json")]
+    scenes, mapping = g["root"] / "scenes.txt", g["root"] / "mapping.yaml"
+    scenes.write_text((REPO / "config" / "splits" / "eigen_test_scenes.txt").read_text())
+    mapping.write_text((REPO / "config" / "splits" / "odometry_to_raw.yaml").read_text())
+    manifest_own = [*manifest[:8], str(scenes), *manifest[9:14], str(mapping), *manifest[15:]]
+    pose_w, disp_w = g["root"] / "exp_pose.pth.tar", g["root"] / "dispnet.pth.tar"
+    for p in (pose_w, disp_w):
+        p.write_bytes(b"")
+    released = ["import-checkpoint", "--pose", str(pose_w), "--disp", str(disp_w), "--out", str(out / "released")]
+    work = g["root"] / "run" / "train"
+    first_png = lambda d: sorted(d.glob("*.png"))[0]  # noqa: E731
+    return {
+        "synth: config YAML": (["synth", "all", "--config", str(g["config"])], g["config"], bad_yaml, g["config"]),
+        "prepare: kitti-raw calib_cam_to_cam.txt": ([*prep_raw, *speed], date / "calib_cam_to_cam.txt", truncate, None),
+        "prepare: kitti-raw calib_velo_to_cam.txt": ([*prep_raw, *speed], date / "calib_velo_to_cam.txt", truncate,
+                                                     None),
+        "prepare: kitti-raw calib_imu_to_velo.txt": ([*prep_raw, *speed], date / "calib_imu_to_velo.txt", garbage,
+                                                     None),
+        "prepare: kitti-raw timestamps.txt": ([*prep_raw, *speed], drive / "image_02" / "timestamps.txt", truncate,
+                                              None),
+        "prepare: kitti-raw OXTS packet": ([*prep_raw, *speed], sorted((drive / "oxts" / "data").glob("*.txt"))[1],
+                                           truncate, None),
+        "prepare: kitti-raw image": ([*prep_raw, *speed], first_png(drive / "image_02" / "data"), truncate, None),
+        "prepare: kitti-raw static-frame list": ([*prep_raw, "--static-frames", str(g["static"])], g["static"],
+                                                 garbage, None),
+        "prepare: kitti-odometry calib.txt": (prep_odo, odo / "sequences" / "00" / "calib.txt", truncate, None),
+        "prepare: kitti-odometry times.txt": (prep_odo, odo / "sequences" / "00" / "times.txt", truncate, None),
+        "prepare: kitti-odometry poses": (prep_odo, odo / "poses" / "00.txt", truncate, None),
+        "prepare: kitti-odometry image": (prep_odo, first_png(odo / "sequences" / "00" / "image_2"), truncate, None),
+        "prepare: vkitti2 intrinsic.txt": (prep_vk, vk / "intrinsic.txt", truncate, None),
+        "prepare: vkitti2 extrinsic.txt": (prep_vk, vk / "extrinsic.txt", truncate, None),
+        "prepare: vkitti2 image": (prep_vk, sorted((vk / "frames" / "rgb" / "Camera_0").glob("*.jpg"))[0], truncate,
+                                   None),
+        "manifest: store": (manifest, prep, bad_zarr, None),
+        "manifest: test scenes": (manifest_own, scenes, garbage, None),
+        "manifest: mapping YAML": (manifest_own, mapping, bad_yaml, None),
+        "orb: store": (["orb", "--store", str(prep), "--out", str(out / "orb.zarr"), "--nlevels", "3"], prep, bad_zarr,
+                       None),
+        "train: manifest JSON": (g["train"], g["manifest"], bad_json, None),
+        "train: manifest without its keys": (g["train"], g["manifest"], keyless_json, None),
+        "train: prepared store": (g["train"], prep, bad_zarr, None),
+        "train: ORB store": (g["train"], orb, bad_zarr, None),
+        "train: work state checkpoint": (g["train"], work / "checkpoint_latest.pt", truncate, None),
+        "train: work state log.csv": (g["train"], work / "log.csv", bad_csv, None),
+        "infer: checkpoint": (infer, ck, truncate, None),
+        "infer: store": (infer, prep, bad_zarr, None),
+        "infer: ORB store": (infer, orb, bad_zarr, None),
+        "adapt: checkpoint": (adapt, ck, garbage, None),
+        "adapt: store": (adapt, prep, bad_zarr, None),
+        "adapt: ORB store": (adapt, orb, bad_zarr, None),
+        "evaluate: gt poses": (evaluate, gt, truncate, None),
+        "evaluate: predicted poses": (evaluate, pred, garbage, None),
+        "evaluate: store": (evaluate, prep, bad_zarr, None),
+        "info: store": (["info", str(prep)], prep, bad_zarr, None),
+        "export-poses: store": (["export-poses", "--store", str(prep), "--out", str(out / "e.txt")], prep, bad_zarr,
+                                None),
+        "constant-velocity: store": (["constant-velocity", "--store", str(prep), "--out", str(out / "c.txt")], prep,
+                                     bad_zarr, None),
+        "check-config: config YAML": (["check-config", str(g["config"])], g["config"], bad_yaml, None),
+        "import-checkpoint: released pose weights": (released, pose_w, garbage, None),
+        "import-checkpoint: released depth weights": (released, disp_w, garbage, None),
+        "plot-trajectories: gt poses": (trajectories, gt, truncate, None),
+        "plot-trajectories: predicted poses": (trajectories, pred, bad_json, None),
+        "plot-attention: checkpoint": (attention, ck, truncate, None),
+        "plot-attention: store": (attention, prep, bad_zarr, None),
+        "plot-attention: ORB store": (attention, orb, bad_zarr, None),
+    }
+
+
+MALFORMED = sorted(f"{command}: {kind}" for command, kinds in READS.items() if command not in IN_WORKFLOW_TEST
+                   for kind in kinds)
+
+
+def _snapshot(path):
+    """What restores ``path`` after the damage: its bytes, or a store's metadata."""
+    target = path / "zarr.json" if path.is_dir() else path
+    data = target.read_bytes()
+    return lambda: target.write_bytes(data)
+
+
+@pytest.mark.parametrize("case", MALFORMED)
+def test_a_malformed_file_is_one_line_naming_it(case, good, capsys, monkeypatch):
+    argv, path, damage, named = _malformed_cases(good)[case]
+    if case == "import-checkpoint: released depth weights":  # the pose weights, read first, good
+        import torch
+        from test_released import _released_attention_pose
+
+        torch.save({"epoch": 1, "state_dict": _released_attention_pose()}, good["root"] / "exp_pose.pth.tar")
+    restore = _snapshot(path)
+    damage(path)
+    try:
+        code = main(["--quiet", *argv])
+    finally:
+        restore()
+    err = [line for line in capsys.readouterr().err.strip().splitlines() if not line.startswith(("INFO ", "WARNING "))]
+    assert code == 2, err
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    assert err[0].startswith(f"orbsfm {argv[0]}") and "error:" in err[0], err
+    assert str(named or path) in err[0], err
+
+
+def test_every_file_a_subcommand_reads_has_a_malformed_case(good):
+    from orbsfm.cli.main import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    assert set(sub.choices) == set(READS)  # a new subcommand must say what it reads
+    assert set(_malformed_cases(good)) == set(MALFORMED)

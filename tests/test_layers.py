@@ -15,7 +15,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 
-LAYERS = ("errors", "__init__", "protocol", "config", "io", "provenance", "core", "synth", "orb", "prepare",
+LAYERS = ("errors", "__init__", "protocol", "io", "config", "provenance", "core", "synth", "orb", "prepare",
           "models", "data", "train", "infer", "adapt", "evaluate", "figures", "tables", "experiments", "cli")
 """Bottom first. ``__init__`` is the package's own ``orbsfm/__init__.py``; the others are the
 packages and top-level modules of ``orbsfm/``."""

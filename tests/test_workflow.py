@@ -317,6 +317,68 @@ def test_audit_passes_on_the_build_and_names_a_tampered_artifact(workdir):
     assert planned(workdir) == {}  # restored: nothing to rebuild
 
 
+def _damage(path: Path, text: str):
+    """Replace a file's bytes (even a protected one's) with ``text``; return an undo that
+    restores bytes, mode and time (so that Snakemake sees nothing changed)."""
+    st, data = path.stat(), path.read_bytes()
+    path.chmod(st.st_mode | 0o200)
+    path.write_text(text)
+
+    def undo():
+        path.write_bytes(data)
+        path.chmod(st.st_mode)
+        os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    return undo
+
+
+def test_the_table_and_audit_commands_name_a_malformed_input(workdir, tmp_path, capsys, monkeypatch):
+    """tests/test_cli_errors.py's READS for `table` and `audit`: each file they read, malformed,
+    is one line naming it, exit 2, and no table written."""
+    import shlex
+
+    from orbsfm.cli.main import main
+
+    res = snakemake(workdir, "results/table1.csv", "-n", "-p", "--forcerun", "table")
+    assert res.returncode == 0, res.stderr[-2000:]
+    line = next(l for l in (res.stdout + res.stderr).splitlines() if "orbsfm table --config" in l)
+    words = shlex.split(line[line.index("orbsfm table"):])
+    argv = words[1:words.index(">")]
+    out = tmp_path / "table1.csv"
+    argv[argv.index("--out") + 1] = str(out)
+    paper = tmp_path / "paper.yaml"
+    paper.write_text("table1: [1, 2\n")
+    config = json.loads(argv[argv.index("--config") + 1])
+    monkeypatch.chdir(workdir)
+    cases = {  # READS["table"], then READS["audit"]
+        "metric JSON": ("metrics/baseline/none/kitti_odometry/00.json", '{"ate_m": 0.5,'),
+        "HDF5 record": ("predictions/baseline/none/kitti_odometry/00.h5", "not HDF5"),
+        "training config YAML": ("models/baseline/config.yaml", "options: {posenet: baseline\n"),
+        "store metadata": ("prepared/kitti_odometry/00.zarr/zarr.json", '{"attributes": '),
+    }
+    for kind, (rel, text) in cases.items():
+        undo = _damage(workdir / rel, text)
+        try:
+            code = main(["-q", *argv, "--rehash"])
+        finally:
+            undo()
+        err = [l for l in capsys.readouterr().err.splitlines() if "error:" in l]
+        assert code == 2 and len(err) == 1 and rel in err[0], (kind, err)
+        assert not out.exists(), kind
+    config["tables"]["paper"] = str(paper)  # the paper's values, malformed
+    argv[argv.index("--config") + 1] = json.dumps(config)
+    assert main(["-q", *argv]) == 2
+    err = [l for l in capsys.readouterr().err.splitlines() if "error:" in l]
+    assert len(err) == 1 and str(paper) in err[0] and "not valid YAML" in err[0], err
+    undo = _damage(workdir / "results" / "table1.provenance.json", '{"rows": [')
+    try:
+        code = main(["audit", "results/table1.csv"])
+    finally:
+        undo()
+    err = [l for l in capsys.readouterr().err.splitlines() if "error:" in l]
+    assert code == 2 and len(err) == 1 and "table1.provenance.json" in err[0] and "not valid JSON" in err[0], err
+    assert planned(workdir) == {}  # restored: nothing to rebuild
+
+
 def test_an_soa_knob_reruns_adaptation_evaluation_tables_and_figures_only(workdir):
     jobs = planned(workdir, {("adaptation", "soa", "lr"): 2e-4})
     # soa: 2 runs x odometry 00 (table1) + attention on both vKITTI2 conditions (table3)

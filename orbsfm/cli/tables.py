@@ -7,11 +7,11 @@ import json
 import sys
 from pathlib import Path
 
-import yaml
 
 from orbsfm.cli.arguments import json_option
 from orbsfm.errors import InputError, InvalidValueError
 from orbsfm.io.atomic import write_texts
+from orbsfm.io.readers import read_json, read_yaml
 from orbsfm.tables.build import build_table, to_markdown
 from orbsfm.provenance.trace import audit, provenance_path, trace
 from orbsfm.tables.spec import TABLE_CONFIG_KEYS, table_specs
@@ -36,7 +36,7 @@ def _table(args: argparse.Namespace) -> int:
     spec = specs[args.table]
     graph = trace(spec, rehash=args.rehash)  # one walk of the chain: the provenance file, the rows' seed and code
     table = build_table(spec, graph)
-    paper = yaml.safe_load(Path(spec.paper).read_text()) if spec.paper else None
+    paper = read_yaml(spec.paper, "paper table file", expect=dict) if spec.paper else None
     md = to_markdown(table, paper, spec.synthetic)
     out = Path(args.out)
     md_path = out.with_suffix(".md")
@@ -55,7 +55,7 @@ def _audit(args: argparse.Namespace) -> int:
     prov = provenance_path(args.table)
     if not prov.is_file():
         raise InputError(prov, f"no provenance file for {args.table} (build the table with the workflow first)")
-    data = json.loads(prov.read_text())
+    data = read_json(prov, "provenance file", expect=dict)
     res = audit(data)
     if not args.quiet_tree:
         print("\n".join(res.lines))

@@ -8,13 +8,13 @@ copied to ``{out}`` (the rule's protected outputs).
 from __future__ import annotations
 
 import argparse
-import json
 import shutil
 from pathlib import Path
 
 from orbsfm.cli.arguments import options_from
 from orbsfm.data.snippets import SnippetDataset
 from orbsfm.io.atomic import atomic_path
+from orbsfm.io.readers import read_json
 from orbsfm.provenance.sidecars import Recording
 from orbsfm.train.options import RunOptions
 from orbsfm.train.trainer import Trainer
@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     opt = options_from(args.options, "--options", RunOptions.from_mapping)
-    manifest = json.loads(Path(args.manifest).read_text())
+    manifest = read_json(args.manifest, "training manifest", expect=dict, keys=("train", "val"))
     prep_dir, orb_dir, out = Path(args.prepared_dir), Path(args.orb_dir), Path(args.out)
     train_set = SnippetDataset(*_stores(manifest["train"], prep_dir, orb_dir, opt.uses_orb))
     val_set = SnippetDataset(*_stores(manifest["val"], prep_dir, orb_dir, opt.uses_orb)) if manifest["val"] else None

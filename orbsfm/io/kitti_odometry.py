@@ -8,6 +8,7 @@ import numpy as np
 
 from orbsfm.errors import InputError
 from orbsfm.io.sequence import SequenceSource, mask_frames, read_matrix_lines, require_frames, require_min_frames
+from orbsfm.io.readers import read_text
 
 
 def read_projection(calib_path: Path, camera: int) -> np.ndarray:
@@ -17,7 +18,7 @@ def read_projection(calib_path: Path, camera: int) -> np.ndarray:
         raise InputError(calib_path, "calibration file is missing")
     labelled: dict[str, list[str]] = {}
     unlabelled: list[list[str]] = []
-    for line in calib_path.read_text().splitlines():
+    for line in read_text(calib_path, "calibration file").splitlines():
         if not line.strip():
             continue
         if ":" in line:
@@ -65,11 +66,11 @@ def read_sequence(root: str | Path, sequence: str, camera: int = 2) -> SequenceS
     K = P[:, :3]
     times_path = seq_dir / "times.txt"
     times = read_matrix_lines(times_path, 1, what="timestamp")[:, 0]
-    require_min_frames(seq_dir, len(times))
     frames = require_frames(image_dir, [f"{i:06d}.png" for i in range(len(times))], times_path)
     extra = len(list(image_dir.glob("*.png"))) - len(frames)
-    if extra:
+    if extra:  # before the frame count: a times.txt cut short is named as the cause
         raise InputError(image_dir, f"has {extra} more images than {times_path} lists")
+    require_min_frames(seq_dir, len(times))
 
     pose_path = root / "poses" / f"{sequence}.txt"
     poses = None

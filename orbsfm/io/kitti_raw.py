@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from orbsfm.errors import InputError, InvalidValueError
+from orbsfm.io.readers import read_text
 from orbsfm.io.sequence import SequenceSource, mask_frames, require_frames, require_min_frames
 
 OXTS_FIELDS = 30
@@ -45,7 +46,7 @@ def read_calib_file(path: Path, required: dict[str, int]) -> dict[str, np.ndarra
     if not path.is_file():
         raise InputError(path, "calibration file is missing")
     data: dict[str, np.ndarray] = {}
-    for line in path.read_text().splitlines():
+    for line in read_text(path, "calibration file").splitlines():
         if ":" not in line:
             continue
         key, value = line.split(":", 1)
@@ -69,7 +70,7 @@ def parse_timestamps(path: Path, expected: int | None) -> np.ndarray:
     """
     if not path.is_file():
         raise InputError(path, "timestamps file is missing")
-    lines = [ln.strip() for ln in path.read_text().splitlines() if ln.strip()]
+    lines = [ln.strip() for ln in read_text(path, "timestamps file").splitlines() if ln.strip()]
     if expected is not None and len(lines) != expected:
         raise InputError(path, f"has {len(lines)} timestamps for {expected} frames")
     whole, frac = [], []
@@ -88,7 +89,7 @@ def check_oxts(files: list[Path]) -> np.ndarray:
     """Each packet is one line of 30 numbers. Returns (N, 30) float64."""
     rows = []
     for f in files:
-        parts = f.read_text().split()
+        parts = read_text(f, "OXTS packet").split()
         if len(parts) != OXTS_FIELDS:
             raise InputError(f, f"OXTS packet has {len(parts)} fields, expected {OXTS_FIELDS}")
         try:
@@ -183,7 +184,7 @@ def read_static_frames(path: str | Path) -> dict[str, set[str]]:
     out: dict[str, set[str]] = {}
     if not path.is_file():
         raise InputError(path, "static-frame list does not exist")
-    for i, line in enumerate(path.read_text().splitlines(), 1):
+    for i, line in enumerate(read_text(path, "static-frame list").splitlines(), 1):
         parts = line.split()
         if not parts or line.lstrip().startswith("#"):
             continue

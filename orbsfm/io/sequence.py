@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from orbsfm.errors import InputError, InvalidValueError
+from orbsfm.io.readers import read_text
 
 MIN_FRAMES = 3  # a training snippet is 3 frames
 
@@ -63,10 +64,9 @@ def require_min_frames(folder: Path, n: int, what: str = "frames") -> None:
 def read_matrix_lines(path: Path, n_values: int, *, what: str) -> np.ndarray:
     """Whitespace-separated numeric rows, each with ``n_values`` numbers."""
     rows = []
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise InputError(path, f"{what} file is missing") from None
+    if not path.exists():
+        raise InputError(path, f"{what} file is missing")
+    text = read_text(path, f"{what} file")
     for lineno, line in enumerate(text.splitlines(), 1):
         if not line.strip():
             continue

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from orbsfm.errors import IncompleteWriteError, InputError, InvalidValueError
+from orbsfm.errors import IncompleteWriteError, InputError, InvalidValueError, describe
 
 FORMAT_VERSION = 1
 # Frame chunk codecs. Uncompressed is the default: it writes 3-4x faster than
@@ -184,7 +184,7 @@ def open_complete_group(path: Path, what: str):
         g = zarr.open_group(str(path), mode="r")
         attrs = dict(g.attrs)
     except Exception as e:  # zarr raises several types for a broken store
-        raise InputError(path, f"not a readable zarr store ({type(e).__name__}: {e})") from None
+        raise InputError(path, f"not a readable zarr store ({describe(e)})") from None
     if not attrs.get("complete"):
         raise InputError(path, f"{what} is incomplete (its writer did not finish)")
     return g, attrs

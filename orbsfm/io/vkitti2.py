@@ -8,6 +8,7 @@ import numpy as np
 
 from orbsfm.errors import InputError
 from orbsfm.io.sequence import SequenceSource, mask_frames, require_min_frames
+from orbsfm.io.readers import read_text
 
 FPS = 10.0  # vKITTI2 ships no timestamps; its scenes replay KITTI tracking at 10 Hz
 DEPTH_SCALE = 100.0  # depth PNGs are uint16 centimetres
@@ -18,7 +19,7 @@ def _read_table(path: Path, n_fields: int, camera: int, what: str) -> dict[int, 
     if not path.is_file():
         raise InputError(path, f"{what} file is missing")
     out: dict[int, np.ndarray] = {}
-    lines = path.read_text().splitlines()
+    lines = read_text(path, f"{what} file").splitlines()
     for lineno, line in enumerate(lines[1:], 2):
         parts = line.split()
         if not parts:

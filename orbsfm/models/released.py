@@ -26,7 +26,7 @@ from typing import Mapping
 
 import torch
 
-from orbsfm.errors import InputError, InvalidKeyError
+from orbsfm.errors import InputError, InvalidKeyError, describe
 
 # released PoseResNet (attention) -> ours
 _POSE_ATTENTION = [
@@ -59,7 +59,7 @@ def _released_state(path: str | Path) -> dict[str, torch.Tensor]:
     except FileNotFoundError:
         raise InputError(path, "checkpoint not found") from None
     except Exception as e:  # noqa: BLE001 - a pickle or zip error: say which file
-        raise InputError(path, f"not a loadable checkpoint ({type(e).__name__}: {e})") from None
+        raise InputError(path, f"not a loadable checkpoint ({describe(e)})") from None
     state = obj.get("state_dict", obj) if isinstance(obj, Mapping) else None
     if not isinstance(state, Mapping) or not all(isinstance(v, torch.Tensor) for v in state.values()):
         raise InputError(path, "expected a dict with a 'state_dict' of tensors (the released format)")

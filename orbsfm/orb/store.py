@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from orbsfm.errors import IncompleteWriteError, InputError, InvalidValueError
+from orbsfm.errors import IncompleteWriteError, InputError, InvalidValueError, describe
 
 RECORD = np.dtype([("x", "<f4"), ("y", "<f4"), ("response", "<f4"), ("angle", "<f4"),
                    ("octave", "i1"), ("descriptor", "u1", (32,))])
@@ -187,4 +187,4 @@ def open_orb(path: str | Path) -> OrbSequence:
     try:
         return OrbSequence(path=path, records=g["records"], count=g["count"][:], attrs=attrs)
     except Exception as e:  # a store with the wrong arrays
-        raise InputError(path, f"not an ORB store ({type(e).__name__}: {e})") from None
+        raise InputError(path, f"not an ORB store ({describe(e)})") from None

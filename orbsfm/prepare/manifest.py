@@ -11,6 +11,7 @@ from orbsfm.core.splits import split_by_drive, training_drives
 from orbsfm.errors import InputError
 from orbsfm.io.atomic import write_text
 from orbsfm.io.kitti_raw import parse_drive
+from orbsfm.io.readers import read_text, read_yaml
 
 
 def read_drive_list(path: str | Path) -> list[str]:
@@ -19,7 +20,7 @@ def read_drive_list(path: str | Path) -> list[str]:
     if not path.is_file():
         raise InputError(path, "drive list does not exist")
     out = []
-    for i, line in enumerate(path.read_text().splitlines(), 1):
+    for i, line in enumerate(read_text(path, "drive list").splitlines(), 1):
         line = line.split("#", 1)[0].strip()
         if not line:
             continue
@@ -32,12 +33,10 @@ def read_drive_list(path: str | Path) -> list[str]:
 
 
 def read_odometry_mapping(path: str | Path) -> dict[str, dict[str, Any]]:
-    import yaml
-
     path = Path(path)
-    if not path.is_file():
-        raise InputError(path, "odometry-to-raw mapping does not exist")
-    data = yaml.safe_load(path.read_text()) or {}
+    data = read_yaml(path, "odometry-to-raw mapping") or {}
+    if not isinstance(data, dict):
+        raise InputError(path, "odometry-to-raw mapping is not a mapping of sequence to drive")
     for seq, entry in data.items():
         if not isinstance(entry, dict) or "drive" not in entry:
             raise InputError(path, f"entry {seq!r} has no 'drive'")

@@ -31,9 +31,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-import yaml
 
 from orbsfm.errors import InputError
+from orbsfm.io.readers import open_hdf5, read_json, read_yaml
 from orbsfm.provenance.sidecars import DigestBook
 from orbsfm.provenance.hashing import content_hash
 
@@ -57,13 +57,11 @@ def _store_attrs(path: Path) -> dict[str, Any]:
     meta = path / "zarr.json"
     if not meta.is_file():
         raise InputError(path, "not a zarr store (no zarr.json)")
-    return json.loads(meta.read_text()).get("attributes", {})
+    return read_json(meta, "zarr store metadata", expect=dict).get("attributes", {})
 
 
 def _h5_attrs(path: Path) -> dict[str, Any]:
-    import h5py
-
-    with h5py.File(path, "r") as f:
+    with open_hdf5(path, "HDF5 record") as f:
         return {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
 
 
@@ -129,7 +127,7 @@ class ProvenanceGraph:
         if path in self.artifacts:
             return path
         self._learn(path)
-        cfg = yaml.safe_load(Path(path).read_text())
+        cfg = read_yaml(path, "training config", expect=dict)
         if "imported" in cfg:  # released weights (orbsfm import-checkpoint): the chain ends at their files
             inputs = [self._add(cfg["imported"][k]["path"], "released_checkpoint") for k in ("pose", "disp")]
             return self._add(path, "import_config", inputs, posenet=cfg["options"].get("posenet"))

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +21,7 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 
 from orbsfm.errors import InputError
+from orbsfm.io.readers import read_json
 from orbsfm.tables.claims import claims_section
 from orbsfm.tables.spec import LAYOUTS, Layout, TableSpec, method_label
 from orbsfm.tables.stats import Spread
@@ -106,12 +106,9 @@ def _csv_value(v: Any) -> Any:
 
 
 def _read_json(path: str) -> dict[str, Any]:
-    try:
-        return json.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise InputError(path, "missing metric file") from None
-    except json.JSONDecodeError as e:
-        raise InputError(path, f"not JSON: {e}") from None
+    if not Path(path).exists():
+        raise InputError(path, "missing metric file")
+    return read_json(path, "metric file", expect=dict)
 
 
 def build_table(spec: TableSpec | Mapping[str, Any], graph: ProvenanceGraph | None = None) -> Table:

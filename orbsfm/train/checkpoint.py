@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from orbsfm.errors import InputError
+from orbsfm.errors import InputError, describe
 from orbsfm.io.atomic import atomic_path
 
 if TYPE_CHECKING:
@@ -30,4 +30,4 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # a truncated or foreign file
-        raise InputError(path, f"not a readable orbsfm checkpoint ({e.__class__.__name__}: {e})") from None
+        raise InputError(path, f"not a readable orbsfm checkpoint ({describe(e)})") from None

@@ -24,7 +24,8 @@ from typing import Any
 import torch
 
 from orbsfm.data.snippets import SnippetDataset, normalize_rgb
-from orbsfm.errors import OrbsfmError
+from orbsfm.errors import InputError, OrbsfmError
+from orbsfm.io.readers import read_csv
 from orbsfm.orb.dense import densify_batch
 from orbsfm.models.build import pick_device
 from orbsfm.train.checkpoint import load_checkpoint, save_checkpoint
@@ -316,8 +317,11 @@ class Trainer:
         path = self.out / "log.csv"
         if not path.exists():
             return
-        with path.open(newline="") as f:
-            rows = [r for r in csv.DictReader(f) if int(r["iteration"]) <= iteration]
+        rows = read_csv(path, "training log", columns=self.CSV_FIELDS)
+        try:
+            rows = [r for r in rows if int(r["iteration"]) <= iteration]
+        except ValueError as e:
+            raise InputError(path, f"training log has an iteration that is not a whole number ({e})") from None
         with path.open("w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=self.CSV_FIELDS)
             writer.writeheader()
