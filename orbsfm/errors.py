@@ -21,6 +21,19 @@ class InputError(OrbsfmError):
         super().__init__(f"{path}: {problem}")
 
 
+class OutputError(OrbsfmError):
+    """An output cannot be written: the device is full, the folder read-only.
+
+    The message starts with the output's path, then what is wrong and what was
+    left (the previous output, or nothing).
+    """
+
+    def __init__(self, path: str | Path, problem: str) -> None:
+        self.path = Path(path)
+        self.problem = problem
+        super().__init__(f"{path}: {problem}")
+
+
 class ConfigError(OrbsfmError):
     """The configuration does not match the schema or names missing folders."""
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 
@@ -98,6 +99,45 @@ def learning_stores(tmp_path_factory):
                   [(n, Path(p), Path(o)) for n, p, o in d["routes"]])
 
 
+@pytest.fixture(scope="module")
+def good(tiny_trees, tmp_path_factory):
+    """Good inputs for every command: the tiny trees, stores of odometry 00 at 128x64, a one-step
+    attention run (ResNet-18 depth encoder), its ground truth and a constant-velocity guess."""
+    import json
+
+    import yaml
+
+    from orbsfm.cli.main import main
+    from orbsfm.io import kitti_odometry
+    from orbsfm.orb.extract import extract_sequence
+    from orbsfm.orb.params import OrbParams
+    from orbsfm.prepare.stage import prepare_sequence
+
+    root = tmp_path_factory.mktemp("good")
+    prep, orb = root / "prepared" / "00.zarr", root / "orb" / "00.zarr"
+    prepare_sequence(kitti_odometry.read_sequence(tiny_trees["kitti_odometry"], "00", 2), prep, (128, 64),
+                     progress=False)
+    extract_sequence(prep, orb, OrbParams(nlevels=3, edge_threshold=8, patch_size=15), progress=False)
+    manifest = root / "manifest.json"
+    manifest.write_text(json.dumps({"train": ["00"], "val": []}))
+    options = json.dumps({"posenet": "attention", "depth_encoder": 18, "depth_width": 0.25, "pose_width": 0.25, "iterations": 1,
+                          "batch_size": 1, "checkpoint_every": 1, "val_every": 10**6})
+    train = ["train", "--manifest", str(manifest), "--prepared-dir", str(prep.parent), "--orb-dir", str(orb.parent),
+             "--options", options, "--out", str(root / "run"), "--threads", "1"]
+    assert main(["-q", *train]) == 0
+    gt = root / "gt.txt"
+    assert main(["-q", "export-poses", "--store", str(prep), "--out", str(gt)]) == 0
+    pred = root / "pred.txt"
+    assert main(["-q", "constant-velocity", "--store", str(prep), "--out", str(pred)]) == 0
+    config = root / "config.yaml"
+    config.write_text(yaml.safe_dump(yaml.safe_load((REPO / ".test" / "config" / "config.yaml").read_text())))
+    static = root / "static_frames.txt"
+    static.write_text("2011_09_26 2011_09_26_drive_0001 0000000001\n")
+    return {"root": root, "trees": tiny_trees, "prep": prep, "orb": orb, "manifest": manifest, "train": train,
+            "checkpoint": root / "run" / "checkpoint_best.pt", "gt": gt, "pred": pred, "config": config,
+            "static": static}
+
+
 def pytest_collection_modifyitems(session, config, items):
     """The longest files first, so that pytest-xdist's loadfile (with --no-loadscope-reorder, as
     `make test` runs it, on 3 workers) hands them out at the start: attention's learning run (which
@@ -108,3 +148,78 @@ def pytest_collection_modifyitems(session, config, items):
              "test_learning_baseline.py", "test_adapt.py")
     rank = {name: i for i, name in enumerate(first)}
     items.sort(key=lambda item: rank.get(Path(str(item.fspath)).name, len(first)))
+
+
+class SmallDisk:
+    """A small tmpfs of its own (root only): a file system that can be filled up."""
+
+    def __init__(self, mount: Path) -> None:
+        self.mount = mount
+        self.filler = mount / "filler"
+
+    def free(self) -> int:
+        st = os.statvfs(self.mount)
+        return st.f_bavail * st.f_frsize
+
+    def fill(self, leave: int = 0) -> None:
+        """Take all but ``leave`` bytes (rounded down to whole pages)."""
+        self.filler.unlink(missing_ok=True)
+        take = max(0, self.free() - leave)
+        with open(self.filler, "wb") as f:
+            while take > 0:
+                n = min(take, 1 << 20)
+                try:
+                    f.write(b"\0" * n)
+                    f.flush()
+                except OSError:
+                    break
+                take -= n
+
+    def empty(self) -> None:
+        self.filler.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def mounted(target: Path, *options: str, source: str = "tmpfs", fstype: str | None = "tmpfs"):
+    """``mount`` ``source`` on ``target`` for the block, unmounted after it; a test that needs
+    it skips, saying why, where this user cannot mount (not root, or a container that forbids it)."""
+    import subprocess
+
+    if os.geteuid() != 0:
+        pytest.skip("mounting a file system needs root (the project's CI runs as root)")
+    cmd = ["mount", *(["-t", fstype] if fstype else []), *options, source, str(target)]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        pytest.skip(f"cannot mount here ({' '.join(cmd)}: {res.stderr.strip()})")
+    try:
+        yield target
+    finally:
+        subprocess.run(["umount", "-l", str(target)], capture_output=True)
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 256 MiB tmpfs at ``tmp_path/disk`` (memory only while filled), unmounted after the test."""
+    target = tmp_path / "disk"
+    target.mkdir()
+    with mounted(target, "-o", "size=256m"):
+        yield SmallDisk(target)
+
+
+def flip_keeping_stat(path: Path, at: float = 0.5, count: int = 16):
+    """Invert ``count`` bytes of ``path`` from ``at`` (a fraction of its length), keeping its size
+    and modification time, as a failing disk or a bad copy would (even a protected file); return
+    an undo that restores the bytes, mode and times."""
+    st, data = path.stat(), path.read_bytes()
+    i = min(int(len(data) * at), max(0, len(data) - count))
+    damaged = data[:i] + bytes(b ^ 0xFF for b in data[i:i + count]) + data[i + count:]
+    path.chmod(st.st_mode | 0o200)
+    path.write_bytes(damaged)
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert path.stat().st_size == st.st_size and path.stat().st_mtime_ns == st.st_mtime_ns
+
+    def undo():
+        path.write_bytes(data)
+        path.chmod(st.st_mode)
+        os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    return undo

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from orbsfm.io.atomic import atomic_directory, atomic_path, write_text, write_texts
+from orbsfm.io.atomic import atomic_directory, atomic_path, temporary_sibling, write_text, write_texts
 
 # writes the first half of a file, says so on stdout, then waits to be killed
 _SLOW_WRITER = """
@@ -41,7 +41,7 @@ def test_a_killed_writer_leaves_the_old_file_or_none(tmp_path, sig):
             assert out.read_text() == previous
         # the half-written content sits only under the temporary name, never the target's
         leftovers = [p.name for p in tmp_path.iterdir() if p.name.startswith(f".{out.name}.tmp-")]
-        assert leftovers in ([], [f".{out.name}.tmp-{proc.pid}"])
+        assert leftovers in ([], [temporary_sibling(out, proc.pid).name])
         for name in leftovers:
             (tmp_path / name).unlink()
 

@@ -164,41 +164,6 @@ def bad_csv(path):
     path.write_text("\n".join([*lines[:-1], lines[-1].rsplit(",", 3)[0]]) + "\n")  # the last row cut short
 
 
-@pytest.fixture(scope="module")
-def good(tiny_trees, tmp_path_factory):
-    """Good inputs for every command: the tiny trees, stores of odometry 00, a one-step run."""
-    import yaml
-
-    from orbsfm.io import kitti_odometry
-    from orbsfm.orb.extract import extract_sequence
-    from orbsfm.orb.params import OrbParams
-    from orbsfm.prepare.stage import prepare_sequence
-
-    root = tmp_path_factory.mktemp("good")
-    prep, orb = root / "prepared" / "00.zarr", root / "orb" / "00.zarr"
-    prepare_sequence(kitti_odometry.read_sequence(tiny_trees["kitti_odometry"], "00", 2), prep, (128, 64),
-                     progress=False)
-    extract_sequence(prep, orb, OrbParams(nlevels=3, edge_threshold=8, patch_size=15), progress=False)
-    manifest = root / "manifest.json"
-    manifest.write_text(json.dumps({"train": ["00"], "val": []}))
-    options = json.dumps({"posenet": "attention", "depth_encoder": 18, "depth_width": 0.25, "pose_width": 0.25, "iterations": 1,
-                          "batch_size": 1, "checkpoint_every": 1, "val_every": 10**6})
-    train = ["train", "--manifest", str(manifest), "--prepared-dir", str(prep.parent), "--orb-dir", str(orb.parent),
-             "--options", options, "--out", str(root / "run"), "--threads", "1"]
-    assert main(["-q", *train]) == 0
-    gt = root / "gt.txt"
-    assert main(["-q", "export-poses", "--store", str(prep), "--out", str(gt)]) == 0
-    pred = root / "pred.txt"
-    assert main(["-q", "constant-velocity", "--store", str(prep), "--out", str(pred)]) == 0
-    config = root / "config.yaml"
-    config.write_text(yaml.safe_dump(yaml.safe_load((REPO / ".test" / "config" / "config.yaml").read_text())))
-    static = root / "static_frames.txt"
-    static.write_text("2011_09_26 2011_09_26_drive_0001 0000000001\n")
-    return {"root": root, "trees": tiny_trees, "prep": prep, "orb": orb, "manifest": manifest, "train": train,
-            "checkpoint": root / "run" / "checkpoint_best.pt", "gt": gt, "pred": pred, "config": config,
-            "static": static}
-
-
 def _malformed_cases(g):
     """{case: (argv, the file damaged, how, the path the message names)}."""
     raw = g["trees"]["kitti_raw"]

@@ -3,6 +3,7 @@ edits to the orbsfm package."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -27,7 +28,8 @@ ORB_RUN_JOBS = {"orb": 7, "train": 1, "infer": 3, "adapt": 4, "evaluate": 7, "ta
                 "plot_attention": 1}
 
 
-def snakemake(workdir: Path, *args: str, config: str = TINY_CONFIG) -> subprocess.CompletedProcess:
+def snakemake_command(workdir: Path, *args: str, config: str = TINY_CONFIG) -> tuple[list[str], dict[str, str]]:
+    """The command line and environment of a Snakemake run in ``workdir``."""
     # --configfile takes several values: keep it last, after the targets
     cmd = [sys.executable, "-m", "snakemake", "-s", str(workdir / "Snakefile"), "-d", str(workdir), *args,
            "--configfile", str(workdir / config)]
@@ -36,6 +38,11 @@ def snakemake(workdir: Path, *args: str, config: str = TINY_CONFIG) -> subproces
     path = os.pathsep.join(p for p in os.environ["PATH"].split(os.pathsep) if p != venv_bin)
     env = {**os.environ, "PATH": path}
     env.pop("VIRTUAL_ENV", None)
+    return cmd, env
+
+
+def snakemake(workdir: Path, *args: str, config: str = TINY_CONFIG) -> subprocess.CompletedProcess:
+    cmd, env = snakemake_command(workdir, *args, config=config)
     return subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=workdir)
 
 
@@ -61,13 +68,18 @@ def planned(workdir: Path, changes: dict | None = None, *targets: str) -> dict[s
     return counts
 
 
+def copy_workflow(wd: Path, *extra: str) -> Path:
+    """The workflow, its configs and the package copied to ``wd`` (and ``extra`` folders)."""
+    for name in ("config", "workflow", "envs", "orbsfm", ".test", *extra):
+        shutil.copytree(REPO / name, wd / name, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(REPO / "Snakefile", wd / "Snakefile")
+    return wd
+
+
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory) -> Path:
     """A copy of the workflow and package (so tests may edit its sources), run once."""
-    wd = tmp_path_factory.mktemp("workflow")
-    for name in ("config", "workflow", "envs", "orbsfm", ".test"):
-        shutil.copytree(REPO / name, wd / name, ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copy(REPO / "Snakefile", wd / "Snakefile")
+    wd = copy_workflow(tmp_path_factory.mktemp("workflow"))
     res = snakemake(wd, "--cores", "2")
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     return wd
@@ -331,18 +343,23 @@ def _damage(path: Path, text: str):
     return undo
 
 
-def test_the_table_and_audit_commands_name_a_malformed_input(workdir, tmp_path, capsys, monkeypatch):
-    """tests/test_cli_errors.py's READS for `table` and `audit`: each file they read, malformed,
-    is one line naming it, exit 2, and no table written."""
+def _table_argv(workdir: Path) -> list[str]:
+    """The arguments of the `orbsfm table` command that builds Table I (run from ``workdir``)."""
     import shlex
-
-    from orbsfm.cli.main import main
 
     res = snakemake(workdir, "results/table1.csv", "-n", "-p", "--forcerun", "table")
     assert res.returncode == 0, res.stderr[-2000:]
     line = next(l for l in (res.stdout + res.stderr).splitlines() if "orbsfm table --config" in l)
     words = shlex.split(line[line.index("orbsfm table"):])
-    argv = words[1:words.index(">")]
+    return words[1:words.index(">")]
+
+
+def test_the_table_and_audit_commands_name_a_malformed_input(workdir, tmp_path, capsys, monkeypatch):
+    """tests/test_cli_errors.py's READS for `table` and `audit`: each file they read, malformed,
+    is one line naming it, exit 2, and no table written."""
+    from orbsfm.cli.main import main
+
+    argv = _table_argv(workdir)
     out = tmp_path / "table1.csv"
     argv[argv.index("--out") + 1] = str(out)
     paper = tmp_path / "paper.yaml"
@@ -436,3 +453,180 @@ def test_jobs_submitted_through_the_cluster_generic_executor_build_the_table(wor
     assert all(p.is_file() for p in gone)
     rows = _table(workdir, "table1")
     assert len(rows) == 5 and all(float(r["ate_m"]) >= 0 for r in rows)
+
+
+def test_a_full_disk_stops_the_table_command_naming_the_file(workdir, small_disk, capsys, monkeypatch):
+    from orbsfm.cli.main import main
+
+    argv = _table_argv(workdir)
+    out = small_disk.mount / "table1.csv"
+    argv[argv.index("--out") + 1] = str(out)
+    monkeypatch.chdir(workdir)
+    assert main(["-q", *argv]) == 0
+    before = {p.name: p.read_bytes() for p in small_disk.mount.iterdir()}
+    assert sorted(before) == ["table1.csv", "table1.md", "table1.provenance.json"]
+    small_disk.fill(leave=0)
+    capsys.readouterr()
+    assert main(["-q", *argv]) == 2
+    err = [l for l in capsys.readouterr().err.splitlines() if l.strip()]
+    # the CSV and the Markdown are renamed together once both are written: either may meet the full disk
+    assert len(err) == 1 and any(f"{f}: no space left on the device" in err[0]
+                                 for f in (out, out.with_suffix(".md"))), err
+    # the previous table whole, no temporary beside it
+    assert {p.name: p.read_bytes() for p in small_disk.mount.iterdir() if p.name != "filler"} == before
+    small_disk.empty()
+    assert main(["-q", *argv]) == 0
+    assert (out.read_bytes(), out.with_suffix(".md").read_bytes()) == (before["table1.csv"], before["table1.md"])
+
+
+def test_flipped_bytes_that_keep_size_and_time_are_named_by_audit(workdir):
+    """The sidecars trust an artifact whose size and modification time are as recorded; a flip in
+    place keeps both (tests/test_faults.py shows the trust rule missing it). audit hashes the bytes."""
+    from conftest import flip_keeping_stat
+
+    damaged = {"prepared_store": "prepared/kitti_odometry/00.zarr", "orb_cache": f"orb/{ORB_ID}/kitti_odometry/00.zarr",
+               "checkpoint": "models/attention/checkpoint_best.pt"}
+    chunks = {"prepared/kitti_odometry/00.zarr": "rgb", f"orb/{ORB_ID}/kitti_odometry/00.zarr": "records"}
+    for kind, rel in damaged.items():
+        target = workdir / rel
+        if rel in chunks:
+            target = sorted(p for p in (target / chunks[rel] / "c").rglob("*") if p.is_file())[0]
+        undo = flip_keeping_stat(target)
+        try:
+            res = _audit(workdir)
+        finally:
+            undo()
+        assert res.returncode == 1, (kind, res.stdout[-1000:], res.stderr)
+        assert f"{rel} is changed" in res.stderr, (kind, res.stderr)
+    assert _audit(workdir).returncode == 0
+
+
+TABLE1 = "results/table1.csv"
+
+
+def _process_tree(pid: int) -> list[int]:
+    """``pid`` and every process below it, from /proc."""
+    children: dict[int, list[int]] = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            children.setdefault(ppid, []).append(int(d.name))
+    tree, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        tree.append(p)
+        todo.extend(children.get(p, []))
+    return tree
+
+
+def _kill_dag(proc: subprocess.Popen) -> None:
+    """SIGKILL Snakemake and every job below it, as a lost node or the OOM killer would: all
+    stopped first, so that none starts another."""
+    import signal
+
+    for sig in (signal.SIGSTOP, signal.SIGSTOP, signal.SIGKILL):
+        for p in _process_tree(proc.pid):
+            try:
+                os.kill(p, sig)
+            except ProcessLookupError:
+                pass
+    proc.wait(timeout=60)
+
+
+def _held_log(wd: Path) -> Path | None:
+    for log in (wd / "logs").rglob("*.log"):
+        try:
+            if "orbsfm: holding" in log.read_text(errors="replace"):
+                return log
+        except OSError:
+            continue
+    return None
+
+
+def _temporaries(wd: Path) -> list[str]:
+    return sorted(str(p.relative_to(wd)) for p in wd.rglob(".*.tmp-*"))
+
+
+def test_a_dag_killed_at_four_points_finishes_on_rerun_with_the_same_tables_from_read_only_data(
+        workdir, tmp_path):
+    """SIGKILL to Snakemake and its jobs while a store, a training, an SOA and a table are being
+    written, on the way to Table I; after each, `snakemake --unlock` and the same command again. The raw downloads are
+    read-only throughout (a read-only bind mount: root; else the permissions), as a shared KITTI
+    copy is. The table, metrics, poses and checkpoints end up the unbroken run's to the byte,
+    with no temporary left."""
+    import time
+
+    import torch
+
+    from conftest import mounted
+    from orbsfm.adapt.soa import SoaOptions
+
+    wd = copy_workflow(tmp_path / "wd", "profiles")  # the user's folder: the default profile too
+    synth = ["synth_kitti_raw_calib", "synth_kitti_raw_drive", "synth_kitti_odometry", "synth_vkitti2"]
+    res = snakemake(wd, "--cores", "2", "--until", *synth)
+    assert res.returncode == 0, res.stderr[-3000:]
+    data = wd / "data"
+    before = sorted((str(p.relative_to(data)), p.stat().st_mtime_ns) for p in data.rglob("*"))
+    soa = SoaOptions(iterations=1).adapt_id
+    holds = [  # (what is being written, the file the writer holds before its rename, its rule)
+        ("a zarr store", "prepared/kitti_odometry/00.zarr", "prepare_kitti_odometry"),
+        ("a training checkpoint", "models/attention/train/checkpoint_latest.pt@2", "train"),
+        ("an SOA's adapted weights", f"predictions/attention/{soa}/kitti_odometry/00.pt", "adapt"),
+        ("a table", "results/table1.csv", "table"),
+    ]
+    with contextlib.ExitStack() as stack:
+        if os.geteuid() == 0:
+            stack.enter_context(mounted(data, "--bind", "-o", "ro", source=str(data), fstype=None))
+        else:
+            for p in [data, *data.rglob("*")]:
+                p.chmod(p.stat().st_mode & ~0o222)
+        with pytest.raises(OSError):
+            (data / "written_by_the_test").write_text("x")
+        for i, (what, hold, rule) in enumerate(holds):
+            cmd, env = snakemake_command(wd, TABLE1, "--cores", "2")
+            output = tmp_path / f"killed_{i}.txt"  # a file, not a pipe: a full pipe would stall Snakemake
+            with output.open("w") as f:
+                proc = subprocess.Popen(cmd, cwd=wd, env={**env, "ORBSFM_HOLD_BEFORE_RENAME": hold},
+                                        stdout=f, stderr=subprocess.STDOUT, text=True)
+            start = time.monotonic()
+            while (log := _held_log(wd)) is None:
+                assert proc.poll() is None, f"{what}: Snakemake ended before the hold: {output.read_text()[-3000:]}"
+                assert time.monotonic() - start < 600, f"{what}: no hold after 10 minutes"
+                time.sleep(0.2)
+            if i == 0:  # a second Snakemake in the same folder is stopped by the lock
+                second = snakemake(wd, TABLE1, "--cores", "1")
+                assert second.returncode != 0 and "Directory cannot be locked" in second.stdout + second.stderr
+            _kill_dag(proc)
+            target = wd / hold.split("@")[0]
+            if "@" in hold:  # the second checkpoint held: the first stands, whole
+                from orbsfm.train.checkpoint import load_checkpoint
+
+                assert load_checkpoint(target)["iteration"] == 1, what
+            else:  # held before its rename: nothing under the real name
+                assert not target.exists(), what
+            assert [t for t in _temporaries(wd) if t.startswith(str(target.parent.relative_to(wd)))], what
+            log.unlink()  # the rerun writes it again
+            if i == 0:  # the killed Snakemake left its lock: the same command is refused until --unlock
+                again = snakemake(wd, TABLE1, "--cores", "2")
+                assert again.returncode != 0 and "Directory cannot be locked" in again.stdout + again.stderr
+            assert snakemake(wd, "--unlock").returncode == 0
+            assert rule in planned(wd, None, TABLE1), what  # the half-written job runs again
+        res = snakemake(wd, TABLE1, "--cores", "2")
+        assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+        assert sorted((str(p.relative_to(data)), p.stat().st_mtime_ns) for p in data.rglob("*")) == before
+    assert _temporaries(wd) == []
+    assert planned(wd, None, TABLE1) == {}
+    for pattern in ("results/table1.*", "metrics/**/*.json", "predictions/**/*.txt", "models/*/checkpoint_*.pt"):
+        ours = sorted(p.relative_to(wd) for p in wd.glob(pattern) if not p.name.endswith(".digest.json"))
+        assert ours and set(ours) <= {p.relative_to(workdir) for p in workdir.glob(pattern)}, pattern
+        for rel in ours:
+            if rel.suffix == ".pt":  # a resumed run pickles the same values with other object sharing
+                a, b = (torch.load(d / rel, weights_only=True) for d in (wd, workdir))
+                assert a.keys() == b.keys() and a["iteration"] == b["iteration"], rel
+                for net in ("depth_net", "pose_net"):
+                    assert all(torch.equal(a[net][k], b[net][k]) for k in b[net]), (rel, net)
+            elif rel.name != "table1.provenance.json":  # it holds the paths and times of its inputs
+                assert (wd / rel).read_bytes() == (workdir / rel).read_bytes(), rel

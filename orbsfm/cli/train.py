@@ -13,13 +13,12 @@ from pathlib import Path
 
 from orbsfm.cli.arguments import options_from
 from orbsfm.data.snippets import SnippetDataset
-from orbsfm.io.atomic import atomic_path
+from orbsfm.io.atomic import atomic_path, write_text
 from orbsfm.io.readers import read_json
 from orbsfm.provenance.sidecars import Recording
 from orbsfm.train.options import RunOptions
 from orbsfm.train.trainer import Trainer
 from orbsfm.train.workstate import fingerprint, fresh_work_state
-
 
 
 def _stores(names: list[str], prepared_dir: Path, orb_dir: Path, uses_orb: bool):
@@ -46,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     resolved = {"options": opt.to_dict(), "manifest": str(args.manifest), "prepared_dir": str(prep_dir),
                 "orb_dir": str(orb_dir), "train_stores": manifest["train"], "val_stores": manifest["val"],
                 "train_snippets": len(train_set), "val_snippets": 0 if val_set is None else len(val_set)}
-    (work / "config.yaml").write_text(yaml.safe_dump(resolved, sort_keys=False))
+    write_text(work / "config.yaml", yaml.safe_dump(resolved, sort_keys=False))
     trainer = Trainer(opt, train_set, val_set, work, device=args.device)
     trainer.resume()
     trainer.train(progress=not args.quiet)

@@ -84,11 +84,17 @@ def _check_shape(path: Path, data: Any, what: str, expect: type | None, keys: It
 def read_csv(path: str | Path, what: str = "CSV file", *, columns: Iterable[str] = ()) -> list[dict[str, str]]:
     """The rows of a CSV file with a header, as dicts; a row with another number of fields
     than the header, or a header without one of ``columns``, raises naming the line."""
+    path = Path(path)
+    return parse_csv(read_text(path, what), path, what, columns=columns)
+
+
+def parse_csv(text: str, path: str | Path, what: str = "CSV file", *, columns: Iterable[str] = ()
+              ) -> list[dict[str, str]]:
+    """:func:`read_csv` of ``text`` already read from ``path``."""
     import csv
     import io
 
     path = Path(path)
-    text = read_text(path, what)
     try:
         reader = csv.reader(io.StringIO(text, newline=""))
         header = next(reader, None)

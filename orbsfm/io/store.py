@@ -130,7 +130,7 @@ class PreparedSequence:
         start, stop = max(0, start), min(stop, n)
         files = self._chunk_files()
         if files is None or stop <= start:
-            return self.rgb[start:stop]
+            return self._read(start, stop)
         _, h, w, c = self.rgb.shape
         if out is None or out.shape[0] < stop - start or out.shape[1:] != (h, w, c) or out.dtype != np.uint8:
             out = np.empty((stop - start, h, w, c), dtype=np.uint8)
@@ -141,8 +141,17 @@ class PreparedSequence:
                     if f.readinto(memoryview(out[i - start]).cast("B")) != h * w * c:
                         raise OSError("short chunk")
         except OSError:  # a chunk zarr would fill or read otherwise: let zarr decide
-            return self.rgb[start:stop]
+            return self._read(start, stop)
         return out
+
+    def _read(self, start: int, stop: int) -> np.ndarray:
+        """``rgb[start:stop]`` through zarr; a chunk it cannot decode (truncated, corrupt)
+        raises :class:`InputError` naming the store and the frames."""
+        try:
+            return self.rgb[start:stop]
+        except Exception as e:  # zarr and its codecs raise several types for a damaged chunk
+            raise InputError(self.path, f"frames {start}-{stop - 1} cannot be read: a damaged chunk "
+                                        f"({describe(e)})") from None
 
     def _chunk_files(self):
         """A function frame -> chunk file path, when the frames may be read as raw files; else None."""

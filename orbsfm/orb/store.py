@@ -175,7 +175,14 @@ class OrbSequence:
         return int(self.records.shape[1])
 
     def frames(self, start: int, stop: int) -> OrbFrames:
-        return unpack(self.records[start:stop], self.count[start:stop])
+        """Frames ``start`` .. ``stop - 1``; a chunk that cannot be decoded (truncated, or bytes
+        lz4 rejects) raises :class:`InputError` naming the store and the frames."""
+        try:
+            records = self.records[start:stop]
+        except Exception as e:  # zarr and blosc raise several types for a damaged chunk
+            raise InputError(self.path, f"frames {start}-{stop - 1} cannot be read: a damaged chunk "
+                                        f"({describe(e)})") from None
+        return unpack(records, self.count[start:stop])
 
 
 def open_orb(path: str | Path) -> OrbSequence:

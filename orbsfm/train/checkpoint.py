@@ -14,11 +14,42 @@ if TYPE_CHECKING:
 
 def save_checkpoint(path: str | Path, state: dict[str, Any], record: "Recording | None" = None) -> None:
     """torch.save to a temporary sibling, then rename: a kill never leaves half a file
-    (with ``record``, its digest sidecar beside it: :mod:`orbsfm.provenance.sidecars`)."""
+    (with ``record``, its digest sidecar beside it: :mod:`orbsfm.provenance.sidecars`).
+
+    The state is serialised in memory and written with one plain write: torch's own
+    file writer turns a full disk into "file write failed", which names neither the
+    file nor the cause; Python's write raises ENOSPC, which the atomic writer names.
+    """
+    import io
+
     import torch
 
+    buf = io.BytesIO()
+    torch.save(state, buf)
     with atomic_path(path, record) as tmp:
-        torch.save(state, tmp)
+        with open(tmp, "wb") as f:
+            f.write(buf.getbuffer())
+
+
+def check_records(path: Path) -> None:
+    """Check every record of a checkpoint against the CRC-32 its zip archive holds.
+
+    torch.load reads a tensor's bytes without that check, so a flipped byte in the
+    weights would load as other weights; zipfile's check reads the file once more
+    (0.06 s for 200 MB here). A file that is not a zip archive is left to torch.load
+    (older formats carry no checksum).
+    """
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            bad = z.testzip()
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError):
+        return
+    except Exception as e:  # zlib.error: a record that does not even decompress
+        raise InputError(path, f"checkpoint is damaged ({describe(e)})") from None
+    if bad is not None:
+        raise InputError(path, f"checkpoint is damaged: its record {bad} fails its CRC-32 check")
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
@@ -27,6 +58,7 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "checkpoint does not exist")
+    check_records(path)
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # a truncated or foreign file

@@ -14,6 +14,7 @@ continues to the same weights as an uninterrupted run (exact on the CPU).
 from __future__ import annotations
 
 import csv
+import io
 import logging
 import math
 import time
@@ -24,8 +25,9 @@ from typing import Any
 import torch
 
 from orbsfm.data.snippets import SnippetDataset, normalize_rgb
-from orbsfm.errors import InputError, OrbsfmError
-from orbsfm.io.readers import read_csv
+from orbsfm.errors import InputError, OrbsfmError, OutputError
+from orbsfm.io.atomic import disk_full, write_text
+from orbsfm.io.readers import parse_csv, read_text
 from orbsfm.orb.dense import densify_batch
 from orbsfm.models.build import pick_device
 from orbsfm.train.checkpoint import load_checkpoint, save_checkpoint
@@ -278,14 +280,27 @@ class Trainer:
     CSV_FIELDS = ("iteration", *LOSS_TERMS, "val_total", "lr", "data_wait_s", "elapsed_s")
 
     def _append_csv(self, row: dict[str, Any]) -> None:
+        """Append one row, whole or not at all: a write the disk cannot take is cut back to
+        the rows before it and named (:class:`OutputError`)."""
         path = self.out / "log.csv"
         new = not path.exists()
         self.out.mkdir(parents=True, exist_ok=True)
-        with path.open("a", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=self.CSV_FIELDS)
-            if new:
-                writer.writeheader()
-            writer.writerow(row)
+        text = io.StringIO()
+        writer = csv.DictWriter(text, fieldnames=self.CSV_FIELDS)
+        if new:
+            writer.writeheader()
+        writer.writerow(row)
+        size = 0 if new else path.stat().st_size
+        try:
+            with path.open("a", newline="") as f:
+                f.write(text.getvalue())
+        except OSError as e:
+            with open(path, "r+b") as f:  # cutting a file back needs no space
+                f.truncate(size)
+            if disk_full(e):
+                raise OutputError(path, f"no space left on the device to log iteration {row['iteration']}; "
+                                        "the log is kept up to the row before") from None
+            raise
 
     def state(self) -> dict[str, Any]:
         return {"depth_net": self.depth_net.state_dict(), "pose_net": self.pose_net.state_dict(),
@@ -314,15 +329,19 @@ class Trainer:
         return True
 
     def _truncate_log(self, iteration: int) -> None:
+        """Keep the log's rows up to ``iteration`` (a resumed run writes the later ones again),
+        dropping a last row a kill cut short (no line end); rewritten atomically."""
         path = self.out / "log.csv"
         if not path.exists():
             return
-        rows = read_csv(path, "training log", columns=self.CSV_FIELDS)
+        text = read_text(path, "training log")
+        rows = parse_csv(text[: text.rfind("\n") + 1], path, "training log", columns=self.CSV_FIELDS)
         try:
             rows = [r for r in rows if int(r["iteration"]) <= iteration]
         except ValueError as e:
             raise InputError(path, f"training log has an iteration that is not a whole number ({e})") from None
-        with path.open("w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=self.CSV_FIELDS)
-            writer.writeheader()
-            writer.writerows(rows)
+        text = io.StringIO()
+        writer = csv.DictWriter(text, fieldnames=self.CSV_FIELDS)
+        writer.writeheader()
+        writer.writerows(rows)
+        write_text(path, text.getvalue())

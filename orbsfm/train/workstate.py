@@ -7,6 +7,8 @@ import logging
 import shutil
 from pathlib import Path
 
+from orbsfm.io.atomic import write_text
+
 log = logging.getLogger(__name__)
 
 
@@ -35,4 +37,4 @@ def fresh_work_state(work: Path, key: str) -> None:
             log.warning("%s: work state from other options or stores; starting afresh", work)
         shutil.rmtree(work)
     work.mkdir(parents=True, exist_ok=True)
-    stamp.write_text(key + "\n")
+    write_text(stamp, key + "\n")
