@@ -223,3 +223,30 @@ def flip_keeping_stat(path: Path, at: float = 0.5, count: int = 16):
         path.chmod(st.st_mode)
         os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
     return undo
+
+
+@contextlib.contextmanager
+def read_only(folder: Path):
+    """``folder`` read-only for the block, as a shared dataset copy is: a read-only bind mount
+    where root may mount (root ignores permission bits), else the write bits off (restored
+    after). Yields whether writes are refused (False: root in a container that forbids mounts)."""
+    import subprocess
+
+    if os.geteuid() == 0:
+        res = subprocess.run(["mount", "--bind", "-o", "ro", str(folder), str(folder)], capture_output=True)
+        if res.returncode != 0:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            subprocess.run(["umount", "-l", str(folder)], capture_output=True)
+        return
+    modes = {p: p.stat().st_mode for p in [folder, *folder.rglob("*")]}
+    for p, mode in modes.items():
+        p.chmod(mode & ~0o222)
+    try:
+        yield True
+    finally:
+        for p, mode in modes.items():
+            p.chmod(mode)

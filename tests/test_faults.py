@@ -229,3 +229,27 @@ def test_two_commands_writing_one_store_at_once_leave_one_whole_store_and_its_ow
         side = read_sidecar(out)
         assert side is not None and side.sha256 == content_hash(out)
         assert sorted(p.name for p in tmp_path.iterdir()) == ["00.zarr", "00.zarr" + SIDECAR_SUFFIX]
+
+
+def test_a_log_row_the_disk_cannot_take_is_cut_back_and_named(small_disk):
+    """The training log is appended row by row: on a full disk the row goes, the rows before stay."""
+    from types import SimpleNamespace
+
+    from orbsfm.errors import OutputError
+    from orbsfm.train.trainer import Trainer
+
+    out = small_disk.mount / "train"
+    out.mkdir()
+    trainer = SimpleNamespace(out=out, CSV_FIELDS=Trainer.CSV_FIELDS)
+    row = {"iteration": 7, "total": 0.5}
+    small_disk.fill(leave=0)
+    with pytest.raises(OutputError, match=r"log\.csv: no space left on the device to log iteration 7"):
+        Trainer._append_csv(trainer, row)
+    assert not (out / "log.csv").exists()  # a new log: none rather than an empty one
+    small_disk.empty()
+    earlier = "x" * 4095 + "\n"  # a whole page: the next byte needs one more
+    (out / "log.csv").write_text(earlier)
+    small_disk.fill(leave=0)
+    with pytest.raises(OutputError, match="the log is kept up to the row before"):
+        Trainer._append_csv(trainer, row)
+    assert (out / "log.csv").read_text() == earlier

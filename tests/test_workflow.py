@@ -3,7 +3,6 @@ edits to the orbsfm package."""
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import shutil
@@ -76,13 +75,25 @@ def copy_workflow(wd: Path, *extra: str) -> Path:
     return wd
 
 
+SYNTH_RULES = ("synth_kitti_raw_calib", "synth_kitti_raw_drive", "synth_kitti_odometry", "synth_vkitti2")
+
+
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory) -> Path:
-    """A copy of the workflow and package (so tests may edit its sources), run once."""
+    """A copy of the workflow and package (so tests may edit its sources), run once: the
+    rendered downloads first, then, with them read-only (a user's shared KITTI copy), the rest."""
+    from conftest import read_only
+
     wd = copy_workflow(tmp_path_factory.mktemp("workflow"))
-    res = snakemake(wd, "--cores", "2")
+    res = snakemake(wd, "--cores", "2", "--until", *SYNTH_RULES)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    return wd
+    with read_only(wd / "data") as enforced:
+        if enforced:
+            with pytest.raises(OSError):
+                (wd / "data" / "written_by_the_test").write_text("x")
+        res = snakemake(wd, "--cores", "2")
+        assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+        yield wd
 
 
 def test_dag_builds_every_prepared_store(workdir):
@@ -553,20 +564,19 @@ def _temporaries(wd: Path) -> list[str]:
 def test_a_dag_killed_at_four_points_finishes_on_rerun_with_the_same_tables_from_read_only_data(
         workdir, tmp_path):
     """SIGKILL to Snakemake and its jobs while a store, a training, an SOA and a table are being
-    written, on the way to Table I; after each, `snakemake --unlock` and the same command again. The raw downloads are
-    read-only throughout (a read-only bind mount: root; else the permissions), as a shared KITTI
-    copy is. The table, metrics, poses and checkpoints end up the unbroken run's to the byte,
-    with no temporary left."""
+    written, on the way to Table I; after each, `snakemake --unlock` and the same command again.
+    The raw downloads are read-only throughout (tests/conftest.py's read_only), as a shared KITTI
+    copy is. The table, metrics and poses end up the unbroken run's to the byte, the checkpoints
+    its weights to the bit, with no temporary left."""
     import time
 
     import torch
 
-    from conftest import mounted
+    from conftest import read_only
     from orbsfm.adapt.soa import SoaOptions
 
     wd = copy_workflow(tmp_path / "wd", "profiles")  # the user's folder: the default profile too
-    synth = ["synth_kitti_raw_calib", "synth_kitti_raw_drive", "synth_kitti_odometry", "synth_vkitti2"]
-    res = snakemake(wd, "--cores", "2", "--until", *synth)
+    res = snakemake(wd, "--cores", "2", "--until", *SYNTH_RULES)
     assert res.returncode == 0, res.stderr[-3000:]
     data = wd / "data"
     before = sorted((str(p.relative_to(data)), p.stat().st_mtime_ns) for p in data.rglob("*"))
@@ -577,14 +587,10 @@ def test_a_dag_killed_at_four_points_finishes_on_rerun_with_the_same_tables_from
         ("an SOA's adapted weights", f"predictions/attention/{soa}/kitti_odometry/00.pt", "adapt"),
         ("a table", "results/table1.csv", "table"),
     ]
-    with contextlib.ExitStack() as stack:
-        if os.geteuid() == 0:
-            stack.enter_context(mounted(data, "--bind", "-o", "ro", source=str(data), fstype=None))
-        else:
-            for p in [data, *data.rglob("*")]:
-                p.chmod(p.stat().st_mode & ~0o222)
-        with pytest.raises(OSError):
-            (data / "written_by_the_test").write_text("x")
+    with read_only(data) as enforced:
+        if enforced:
+            with pytest.raises(OSError):
+                (data / "written_by_the_test").write_text("x")
         for i, (what, hold, rule) in enumerate(holds):
             cmd, env = snakemake_command(wd, TABLE1, "--cores", "2")
             output = tmp_path / f"killed_{i}.txt"  # a file, not a pipe: a full pipe would stall Snakemake

@@ -295,8 +295,11 @@ class Trainer:
             with path.open("a", newline="") as f:
                 f.write(text.getvalue())
         except OSError as e:
-            with open(path, "r+b") as f:  # cutting a file back needs no space
-                f.truncate(size)
+            if new:
+                path.unlink(missing_ok=True)
+            else:
+                with open(path, "r+b") as f:  # cutting a file back needs no space
+                    f.truncate(size)
             if disk_full(e):
                 raise OutputError(path, f"no space left on the device to log iteration {row['iteration']}; "
                                         "the log is kept up to the row before") from None
