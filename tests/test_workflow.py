@@ -81,19 +81,24 @@ SYNTH_RULES = ("synth_kitti_raw_calib", "synth_kitti_raw_drive", "synth_kitti_od
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory) -> Path:
     """A copy of the workflow and package (so tests may edit its sources), run once: the
-    rendered downloads first, then, with them read-only (a user's shared KITTI copy), the rest."""
+    rendered downloads first, then, with them read-only (a user's shared KITTI copy), the rest.
+    Writable again after: here the downloads are rule outputs, and Snakemake refuses even to
+    plan a rerun of a write-protected output (the tests that edit the renderer plan one)."""
     from conftest import read_only
 
     wd = copy_workflow(tmp_path_factory.mktemp("workflow"))
     res = snakemake(wd, "--cores", "2", "--until", *SYNTH_RULES)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    with read_only(wd / "data") as enforced:
+    data = wd / "data"
+    before = sorted((str(p.relative_to(data)), p.stat().st_mtime_ns) for p in data.rglob("*"))
+    with read_only(data) as enforced:
         if enforced:
             with pytest.raises(OSError):
-                (wd / "data" / "written_by_the_test").write_text("x")
+                (data / "written_by_the_test").write_text("x")
         res = snakemake(wd, "--cores", "2")
         assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-        yield wd
+    assert sorted((str(p.relative_to(data)), p.stat().st_mtime_ns) for p in data.rglob("*")) == before
+    return wd
 
 
 def test_dag_builds_every_prepared_store(workdir):
