@@ -1,5 +1,6 @@
 """What the checkpoint reader's CRC-32 check costs: orbsfm's load_checkpoint against a bare
-torch.load of the same file, and what the in-memory save costs against torch.save to a path.
+torch.load of the same file; and what saving through a file object costs against the atomic
+writer's former torch.save to the temporary's path, and against a bare torch.save.
 
     .venv/bin/python benchmarks/bench_checkpoint_load.py [--megabytes 200] [--repeats 5]
 
@@ -38,7 +39,12 @@ def main() -> None:
 
     import torch
 
+    from orbsfm.io.atomic import atomic_path
     from orbsfm.train.checkpoint import load_checkpoint, save_checkpoint
+
+    def former(path):  # save_checkpoint until issue 23
+        with atomic_path(path) as tmp:
+            torch.save(state, tmp)
 
     torch.set_num_threads(1)
     n = args.megabytes * 2**20 // 4 // 50
@@ -47,11 +53,13 @@ def main() -> None:
         bare, ours = Path(tmp) / "bare.pt", Path(tmp) / "ours.pt"
         t_save_bare = _median(lambda: torch.save(state, bare), args.repeats)
         t_save_ours = _median(lambda: save_checkpoint(ours, state), args.repeats)
+        t_save_former = _median(lambda: former(Path(tmp) / "former.pt"), args.repeats)
         t_load_bare = _median(lambda: torch.load(bare, map_location="cpu", weights_only=True), args.repeats)
         t_load_ours = _median(lambda: load_checkpoint(ours), args.repeats)
     print(f"{platform.processor() or platform.machine()}, {args.megabytes} MB, medians of {args.repeats}")
-    print(f"save: torch.save to a path {t_save_bare:.3f} s, save_checkpoint (in memory, atomic) "
-          f"{t_save_ours:.3f} s: {t_save_ours / t_save_bare:.2f}x")
+    print(f"save: torch.save to a path {t_save_bare:.3f} s; atomic, torch.save to the temporary (former) "
+          f"{t_save_former:.3f} s; save_checkpoint (atomic, to a file object) {t_save_ours:.3f} s: "
+          f"{t_save_ours / t_save_former:.2f}x the former")
     print(f"load: torch.load {t_load_bare:.3f} s, load_checkpoint (CRC-32 check + torch.load) "
           f"{t_load_ours:.3f} s: {t_load_ours / t_load_bare:.2f}x")
 

@@ -16,19 +16,15 @@ def save_checkpoint(path: str | Path, state: dict[str, Any], record: "Recording 
     """torch.save to a temporary sibling, then rename: a kill never leaves half a file
     (with ``record``, its digest sidecar beside it: :mod:`orbsfm.provenance.sidecars`).
 
-    The state is serialised in memory and written with one plain write: torch's own
-    file writer turns a full disk into "file write failed", which names neither the
-    file nor the cause; Python's write raises ENOSPC, which the atomic writer names.
+    torch.save writes to a Python file object, not to a path: given a path, torch's own
+    writer turns a full disk into "unexpected pos 576 vs 534", which names neither the
+    file nor the cause; through the file object, Python's ENOSPC reaches the atomic
+    writer, which names both.
     """
-    import io
-
     import torch
 
-    buf = io.BytesIO()
-    torch.save(state, buf)
-    with atomic_path(path, record) as tmp:
-        with open(tmp, "wb") as f:
-            f.write(buf.getbuffer())
+    with atomic_path(path, record) as tmp, open(tmp, "wb") as f:
+        torch.save(state, f)
 
 
 def check_records(path: Path) -> None:
@@ -36,9 +32,9 @@ def check_records(path: Path) -> None:
 
     torch.load reads a tensor's bytes without that check, so a flipped byte in the
     weights would load as other weights; zipfile's check reads the file once more
-    (0.06 s for 200 MB here). A file that is not a zip archive is left to torch.load
-    (older formats carry no checksum).
-    """
+    (+0.15 s a 200 MB checkpoint, 1.9x a bare torch.load: docs/BENCHMARKS.md, "Faults").
+    A file that is not a zip archive is left to torch.load (older formats carry no
+    checksum)."""
     import zipfile
 
     try:
