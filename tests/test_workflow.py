@@ -581,9 +581,11 @@ def test_a_dag_killed_at_four_points_finishes_on_rerun_with_the_same_tables_from
     from orbsfm.adapt.soa import SoaOptions
 
     wd = copy_workflow(tmp_path / "wd", "profiles")  # the user's folder: the default profile too
-    res = snakemake(wd, "--cores", "2", "--until", *SYNTH_RULES)
-    assert res.returncode == 0, res.stderr[-3000:]
+    # the unbroken run's rendered downloads, times kept (the synth jobs spared); every store is
+    # made again, so that the trainings wait for them and the kills come in the DAG's order
     data = wd / "data"
+    shutil.copytree(workdir / "data", data, symlinks=True)
+    assert not any(rule.startswith("synth") for rule in planned(wd, None, TABLE1))
     before = sorted((str(p.relative_to(data)), p.stat().st_mtime_ns) for p in data.rglob("*"))
     soa = SoaOptions(iterations=1).adapt_id
     holds = [  # (what is being written, the file the writer holds before its rename, its rule)
@@ -624,7 +626,8 @@ def test_a_dag_killed_at_four_points_finishes_on_rerun_with_the_same_tables_from
                 again = snakemake(wd, TABLE1, "--cores", "2")
                 assert again.returncode != 0 and "Directory cannot be locked" in again.stdout + again.stderr
             assert snakemake(wd, "--unlock").returncode == 0
-            assert rule in planned(wd, None, TABLE1), what  # the half-written job runs again
+            if i == 0:  # the half-written store is not taken for finished (the others are absent)
+                assert planned(wd, None, TABLE1)[rule] == 1, what
         res = snakemake(wd, TABLE1, "--cores", "2")
         assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
         assert sorted((str(p.relative_to(data)), p.stat().st_mtime_ns) for p in data.rglob("*")) == before
