@@ -11,12 +11,14 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import zarr
 
 from orbsfm.cli.main import main
 from orbsfm.io.atomic import SIDECAR_SUFFIX
@@ -162,7 +164,12 @@ def test_a_truncated_chunk_of_a_prepared_or_orb_store_is_named_by_its_reader(goo
         assert main(["-q", "infer", "--checkpoint", str(good["checkpoint"]), "--store", str(prep), "--orb", str(orb),
                      "--out", str(out), "--threads", "1"]) == 2
         line = one_error_line(capsys)
-        assert f"{copy}: frames 0-" in line and "cannot be read: a damaged chunk" in line, line
+        # the loader reads snippets ahead, so the first to fail is any snippet that overlaps chunk 0
+        per_chunk = zarr.open_array(copy / array, mode="r").chunks[0]
+        found = re.search(rf"{re.escape(str(copy))}: frames (\d+)-(\d+) cannot be read: a damaged chunk", line)
+        assert found, line
+        first, last = int(found[1]), int(found[2])
+        assert first <= last and first < per_chunk, (line, per_chunk)
         assert not out.exists()
         shutil.rmtree(copy)
 
