@@ -61,7 +61,10 @@ all: $(STAMP)
 # in __pycache__ -- unless PYTHONDONTWRITEBYTECODE is set (as on the project's VMs), when every
 # process compiles torch's and Snakemake's sources again: 3.4 s against 1.7 s an `import torch`,
 # 6.1 s against 2.0 s a dry run of the tiny DAG (docs/BENCHMARKS.md, "The test suite").
-test: $(STAMP) $(SLURM_STAMP)
+# The two venvs install side by side, each pip on one core: 88 s against 127 s one after the
+# other (docs/BENCHMARKS.md, "The test suite").
+test:
+	$(MAKE) --no-print-directory -j2 $(STAMP) $(SLURM_STAMP)
 	$(BIN)/python -m pytest -q -n 3 --dist loadfile --no-loadscope-reorder
 
 test-fast: $(STAMP)

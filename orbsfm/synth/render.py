@@ -89,10 +89,10 @@ def _face_planes(b: np.ndarray, cam: np.ndarray) -> list[tuple[int, int, float, 
 
 def _clip_near(poly: np.ndarray, near: float) -> np.ndarray:
     """Clip a convex polygon (n, 3) in camera coordinates to z >= near."""
-    z = poly[:, 2]
-    if np.all(z >= near):
+    z = poly[:, 2].tolist()  # a few corners: Python's min and max cost a tenth of numpy's reductions
+    if min(z) >= near:
         return poly
-    if np.all(z < near):
+    if max(z) < near:
         return poly[:0]
     out = []
     n = len(poly)
@@ -169,13 +169,13 @@ def render(world: World, K: np.ndarray, T_wc: np.ndarray, width: int, height: in
                 if len(pc) < 3:
                     continue
                 uvw = pc @ K.T
-                pu, pv = uvw[:, 0] / uvw[:, 2], uvw[:, 1] / uvw[:, 2]
-                u0, u1 = max(int(math.floor(pu.min())), 0), min(int(math.ceil(pu.max())), W - 1)
-                v0, v1 = max(int(math.floor(pv.min())), 0), min(int(math.ceil(pv.max())), H - 1)
+                pu, pv = (uvw[:, 0] / uvw[:, 2]).tolist(), (uvw[:, 1] / uvw[:, 2]).tolist()
+                u0, u1 = max(math.floor(min(pu)), 0), min(math.ceil(max(pu)), W - 1)
+                v0, v1 = max(math.floor(min(pv)), 0), min(math.ceil(max(pv)), H - 1)
                 if u1 < u0 or v1 < v0:
                     continue
                 dview = depth[v0 : v1 + 1, u0 : u1 + 1]
-                zmin = float(pc[:, 2].min())
+                zmin = min(pc[:, 2].tolist())
                 if float(dview.max()) <= zmin:
                     continue  # fully hidden behind nearer surfaces
                 ax_b, ax_c = [a for a in (0, 1, 2) if a != axis]
