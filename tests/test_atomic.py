@@ -102,3 +102,40 @@ def test_a_terminated_command_removes_its_temporary_and_leaves_no_output(tmp_pat
     assert proc.wait(timeout=30) == 143
     time.sleep(0.1)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_folder_lock_holds_other_threads_apart_and_lets_its_own_thread_back_in(tmp_path):
+    """Two threads of one process renaming into one folder take turns (the flock alone would let
+    both in: it is the process's), and a thread already inside may enter again (its sidecar)."""
+    import threading
+
+    from orbsfm.io.atomic import _folder_lock
+
+    inside, release, b_entered, order = threading.Event(), threading.Event(), threading.Event(), []
+
+    def a():
+        with _folder_lock(tmp_path):
+            with _folder_lock(tmp_path):  # re-entered by the same thread: no wait
+                order.append("a in")
+                inside.set()
+                release.wait(30)
+                order.append("a out")
+
+    def b():
+        inside.wait(30)
+        with _folder_lock(tmp_path):
+            order.append("b in")
+            b_entered.set()
+
+    ta, tb = threading.Thread(target=a), threading.Thread(target=b)
+    ta.start()
+    tb.start()
+    assert inside.wait(30)
+    assert not b_entered.wait(0.5), order  # B waits while A holds the folder
+    release.set()
+    ta.join(30)
+    tb.join(30)
+    assert not ta.is_alive() and not tb.is_alive()
+    assert order == ["a in", "a out", "b in"]
+    with _folder_lock(tmp_path):  # nothing is left held
+        pass

@@ -39,6 +39,7 @@ import os
 import re
 import shutil
 import socket
+import threading
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any, Protocol
@@ -131,37 +132,48 @@ def _free_bytes(folder: Path) -> str:
     return "unknown"
 
 
-_locked: set[str] = set()  # folders this process holds the lock of
+_folder_locks: dict[str, threading.RLock] = {}  # one per folder: threads of this process take turns
+_folder_locks_guard = threading.Lock()
+_depth: dict[str, int] = {}  # how deep the thread that holds a folder's RLock is in it
 
 
 @contextlib.contextmanager
 def _folder_lock(folder: Path) -> Iterator[None]:
-    """An exclusive ``flock`` of ``folder`` against other processes (Linux locks a folder's
-    descriptor like a file's). Re-entrant within the process: the sidecar written inside the
-    lock is itself an atomic write in the same folder, and a second flock of another
-    descriptor would wait on the first for ever. Where the file system has no such locks,
-    nothing is held."""
+    """An exclusive lock of ``folder`` against other threads (a per-folder ``RLock``) and
+    other processes (a ``flock`` of the folder's descriptor: Linux locks it like a file's).
+    Re-entrant within a thread: the sidecar written inside the lock is itself an atomic write
+    in the same folder, and a second flock of another descriptor would wait on the first for
+    ever. Where the file system has no such locks, only the threads are held apart."""
     import fcntl
 
     key = os.path.realpath(folder)
-    if key in _locked:
-        yield
-        return
-    try:
-        fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
-    except OSError:
-        yield
-        return
-    try:
+    with _folder_locks_guard:
+        lock = _folder_locks.setdefault(key, threading.RLock())
+    with lock:
+        depth = _depth.get(key, 0)  # only the thread holding ``lock`` reads or writes this key
+        _depth[key] = depth + 1
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX)
-        except OSError:
-            pass
-        _locked.add(key)
-        yield
-    finally:
-        _locked.discard(key)
-        os.close(fd)  # closing releases the lock
+            if depth:
+                yield
+                return
+            try:
+                fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+            except OSError:
+                yield
+                return
+            try:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX)
+                except OSError:
+                    pass
+                yield
+            finally:
+                os.close(fd)  # closing releases the lock
+        finally:
+            if depth:
+                _depth[key] = depth
+            else:
+                del _depth[key]
 
 
 _held: dict[str, int] = {}
