@@ -225,6 +225,11 @@ def flip_keeping_stat(path: Path, at: float = 0.5, count: int = 16):
     return undo
 
 
+def first_chunk(store: Path, array: str) -> Path:
+    """The chunk file of ``array`` in zarr ``store`` that holds its first frames (``c/0/...``)."""
+    return sorted(p for p in (store / array / "c").rglob("*") if p.is_file())[0]
+
+
 @contextlib.contextmanager
 def read_only(folder: Path):
     """``folder`` read-only for the block, as a shared dataset copy is: a read-only bind mount

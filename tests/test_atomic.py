@@ -139,3 +139,24 @@ def test_the_folder_lock_holds_other_threads_apart_and_lets_its_own_thread_back_
     assert order == ["a in", "a out", "b in"]
     with _folder_lock(tmp_path):  # nothing is left held
         pass
+
+
+def test_a_write_removes_the_temporaries_of_dead_writers_on_this_host_only(tmp_path):
+    """A writer killed outright leaves its temporary; the next writer of the same file removes
+    it once that process is gone, and leaves a live writer's and another host's."""
+    import subprocess
+    import sys
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    out = tmp_path / "out.txt"
+    left = temporary_sibling(out, dead.pid)
+    live = temporary_sibling(out, os.getppid())
+    other_host = out.with_name(f".{out.name}.tmp-another-host-{dead.pid}")
+    other_file = temporary_sibling(tmp_path / "other.txt", dead.pid)
+    for p in (left, live, other_host, other_file):
+        p.write_text("half")
+    write_text(out, "whole")
+    assert out.read_text() == "whole"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [out.name, live.name, other_host.name, other_file.name])

@@ -1,7 +1,7 @@
 """What a misbehaving machine does to a user's work: a full disk, corrupt bytes, two writers.
 
 The commands run in-process (``orbsfm.cli.main.main``) on the tiny run of the
-``good`` fixture; the full-disk cases write to a 64 MiB tmpfs of their own
+``good`` fixture; the full-disk cases write to a 256 MiB tmpfs of their own
 (root only: they skip, saying so, elsewhere). The killed DAG and read-only
 datasets are tests/test_workflow.py's, with the table's full disk.
 """
@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 import zarr
 
+from conftest import first_chunk
 from orbsfm.cli.main import main
 from orbsfm.io.atomic import SIDECAR_SUFFIX
 
@@ -147,10 +148,6 @@ def test_a_flipped_or_truncated_checkpoint_is_named_by_its_reader(good, tmp_path
     assert not out.exists()
 
 
-def _chunk(store: Path, array: str) -> Path:
-    return sorted(p for p in (store / array / "c").rglob("*") if p.is_file())[0]
-
-
 def test_a_truncated_chunk_of_a_prepared_or_orb_store_is_named_by_its_reader(good, tmp_path, capsys):
     import shutil
 
@@ -158,7 +155,7 @@ def test_a_truncated_chunk_of_a_prepared_or_orb_store_is_named_by_its_reader(goo
         copy = tmp_path / store.name
         shutil.copytree(store, copy)
         prep, orb = (copy, good["orb"]) if array == "rgb" else (good["prep"], copy)
-        chunk = _chunk(copy, array)
+        chunk = first_chunk(copy, array)
         chunk.write_bytes(chunk.read_bytes()[: chunk.stat().st_size // 2])
         out = tmp_path / "p.txt"
         assert main(["-q", "infer", "--checkpoint", str(good["checkpoint"]), "--store", str(prep), "--orb", str(orb),
@@ -202,7 +199,7 @@ def test_flipped_chunk_bytes_are_a_reader_error_or_other_values_and_the_trust_ru
                                        f.descriptors.ravel()])
         before = read(copy)
         recorded = DigestBook().digest(copy)
-        flip_keeping_stat(_chunk(copy, array), at=0.5)
+        flip_keeping_stat(first_chunk(copy, array), at=0.5)
         try:
             after = read(copy)
         except InputError as e:
@@ -247,7 +244,7 @@ def test_a_log_row_the_disk_cannot_take_is_cut_back_and_named(small_disk):
 
     out = small_disk.mount / "train"
     out.mkdir()
-    trainer = SimpleNamespace(out=out, CSV_FIELDS=Trainer.CSV_FIELDS)
+    trainer = SimpleNamespace(out=out, CSV_FIELDS=Trainer.CSV_FIELDS, _csv_text=Trainer._csv_text)
     row = {"iteration": 7, "total": 0.5}
     small_disk.fill(leave=0)
     with pytest.raises(OutputError, match=r"log\.csv: no space left on the device to log iteration 7"):

@@ -498,7 +498,7 @@ def test_a_full_disk_stops_the_table_command_naming_the_file(workdir, small_disk
 def test_flipped_bytes_that_keep_size_and_time_are_named_by_audit(workdir):
     """The sidecars trust an artifact whose size and modification time are as recorded; a flip in
     place keeps both (tests/test_faults.py shows the trust rule missing it). audit hashes the bytes."""
-    from conftest import flip_keeping_stat
+    from conftest import first_chunk, flip_keeping_stat
 
     damaged = {"prepared_store": "prepared/kitti_odometry/00.zarr", "orb_cache": f"orb/{ORB_ID}/kitti_odometry/00.zarr",
                "checkpoint": "models/attention/checkpoint_best.pt"}
@@ -506,7 +506,7 @@ def test_flipped_bytes_that_keep_size_and_time_are_named_by_audit(workdir):
     for kind, rel in damaged.items():
         target = workdir / rel
         if rel in chunks:
-            target = sorted(p for p in (target / chunks[rel] / "c").rglob("*") if p.is_file())[0]
+            target = first_chunk(target, chunks[rel])
         undo = flip_keeping_stat(target)
         try:
             res = _audit(workdir)

@@ -279,21 +279,27 @@ class Trainer:
 
     CSV_FIELDS = ("iteration", *LOSS_TERMS, "val_total", "lr", "data_wait_s", "elapsed_s")
 
+    @classmethod
+    def _csv_text(cls, rows: list[dict[str, Any]], header: bool) -> str:
+        """``rows`` as the training log's CSV lines (the header first, with ``header``)."""
+        text = io.StringIO()
+        writer = csv.DictWriter(text, fieldnames=cls.CSV_FIELDS)
+        if header:
+            writer.writeheader()
+        writer.writerows(rows)
+        return text.getvalue()
+
     def _append_csv(self, row: dict[str, Any]) -> None:
         """Append one row, whole or not at all: a write the disk cannot take is cut back to
         the rows before it and named (:class:`OutputError`)."""
         path = self.out / "log.csv"
         new = not path.exists()
         self.out.mkdir(parents=True, exist_ok=True)
-        text = io.StringIO()
-        writer = csv.DictWriter(text, fieldnames=self.CSV_FIELDS)
-        if new:
-            writer.writeheader()
-        writer.writerow(row)
+        text = self._csv_text([row], header=new)
         size = 0 if new else path.stat().st_size
         try:
             with path.open("a", newline="") as f:
-                f.write(text.getvalue())
+                f.write(text)
         except OSError as e:
             if new:
                 path.unlink(missing_ok=True)
@@ -343,8 +349,4 @@ class Trainer:
             rows = [r for r in rows if int(r["iteration"]) <= iteration]
         except ValueError as e:
             raise InputError(path, f"training log has an iteration that is not a whole number ({e})") from None
-        text = io.StringIO()
-        writer = csv.DictWriter(text, fieldnames=self.CSV_FIELDS)
-        writer.writeheader()
-        writer.writerows(rows)
-        write_text(path, text.getvalue())
+        write_text(path, self._csv_text(rows, header=True))
