@@ -139,15 +139,21 @@ def good(tiny_trees, tmp_path_factory):
 
 
 def pytest_collection_modifyitems(session, config, items):
-    """The longest files first, so that pytest-xdist's loadfile (with --no-loadscope-reorder, as
-    `make test` runs it, on 3 workers) hands them out at the start: attention's learning run (which
-    renders the learning stores), the SLURM file (which mostly waits on the cluster's scheduling,
-    so it costs little beside a training) and the end-to-end workflow, one a worker; then the
-    concat and baseline learning runs (the stores ready by then) and SOA; then the rest in order."""
-    first = ("test_learning_attention.py", "test_slurm.py", "test_workflow.py", "test_learning_concat.py",
-             "test_learning_baseline.py", "test_adapt.py")
-    rank = {name: i for i, name in enumerate(first)}
-    items.sort(key=lambda item: rank.get(Path(str(item.fspath)).name, len(first)))
+    """The files in the order pytest-xdist's loadfile hands them out (with --no-loadscope-reorder,
+    as `make test` runs it, on 5 workers), so that the 2 cores stay busy to the end: the three
+    learning runs (about half the suite's CPU; the first worker renders their stores, the other
+    two wait on its lock), the SLURM file (which mostly waits on the cluster's scheduling) and the
+    end-to-end workflow, one a worker, all from the start. A worker is sent its next file before
+    it runs the current one's last test, so each learning run is given a file of a few
+    milliseconds (``SHORT``) as its next: the long files after them go to the first worker that
+    is free, the largest first (``THEN``), and the rest fill in."""
+    first = ("test_learning_attention.py", "test_learning_concat.py", "test_learning_baseline.py", "test_slurm.py",
+             "test_workflow.py")
+    short = ("test_geometry.py", "test_splits.py", "test_error_budget.py")
+    then = ("test_adapt.py", "test_trainer.py", "test_synth_effects.py", "test_faults.py", "test_models.py",
+            "test_bad_input.py", "test_layouts.py", "test_cli_errors.py")
+    rank = {name: i for i, name in enumerate(first + short + then)}
+    items.sort(key=lambda item: rank.get(Path(str(item.fspath)).name, len(rank)))
 
 
 class SmallDisk:
