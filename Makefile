@@ -51,11 +51,12 @@ all: $(STAMP)
 	$(BIN)/snakemake --cores $(CORES)
 	$(BIN)/snakemake --report results/report.html
 
-# Five workers on the 2 cores, one test file each at a time, in the order tests/conftest.py
-# gives: the three learning runs (half the suite's CPU), the SLURM file (which mostly waits on
-# the cluster's scheduling) and the workflow start together, and the other files fill in, so that
-# both cores are busy to the end (docs/BENCHMARKS.md, "The test suite"). The SLURM test starts a
-# one-node cluster (tests/cluster/slurm_up.sh; root, apt-get) and runs the runner venv.
+# Three workers on the 2 cores, one test file each at a time, in the order tests/conftest.py
+# gives: attention's learning run, the SLURM file (which mostly waits on the cluster's
+# scheduling, so a third worker uses the core it leaves) and the workflow from the start, then
+# the other two learning runs on the first workers free, then the rest. Five workers took 1.2x
+# the CPU (docs/BENCHMARKS.md, "The test suite"). The SLURM test starts a one-node cluster
+# (tests/cluster/slurm_up.sh; root, apt-get) and runs the runner venv.
 # --no-compile (above): pip byte-compiles the 10,000 files of the venv at install, about a
 # minute of a fresh set-up; Python compiles what it imports, once, on first use, and keeps it
 # in __pycache__ -- unless PYTHONDONTWRITEBYTECODE is set (as on the project's VMs), when every
@@ -65,7 +66,7 @@ all: $(STAMP)
 # other (docs/BENCHMARKS.md, "The test suite").
 test:
 	$(MAKE) --no-print-directory -j2 $(STAMP) $(SLURM_STAMP)
-	$(BIN)/python -m pytest -q -n 5 --dist loadfile --no-loadscope-reorder
+	$(BIN)/python -m pytest -q -n 3 --dist loadfile --no-loadscope-reorder
 
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not workflow and not learning"

@@ -73,6 +73,13 @@ def make_stores(trees: dict[str, Path], root: Path, size: tuple[int, int], orb_p
     return prep, orb
 
 
+def session_dir(tmp_path_factory) -> Path:
+    """A folder common to every pytest-xdist worker of this session (and to this session only):
+    the parent of a worker's base temporary folder, or the base folder itself without xdist."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
 @pytest.fixture(scope="session")
 def learning_stores(tmp_path_factory):
     """The learning tests' stores (the default's training drives and three unseen routes), rendered
@@ -85,7 +92,7 @@ def learning_stores(tmp_path_factory):
 
     from orbsfm.experiments.learning import TEST_ROUTE_SEEDS, Stores, build_stores
 
-    shared = tmp_path_factory.getbasetemp().parent  # common to every worker of this session
+    shared = session_dir(tmp_path_factory)
     root, done = shared / "learning_stores", shared / "learning_stores.json"
     with FileLock(str(shared / "learning_stores.lock")):
         if not done.exists():
@@ -97,6 +104,26 @@ def learning_stores(tmp_path_factory):
     d = json.loads(done.read_text())
     return Stores([Path(p) for p in d["train"]], [Path(p) for p in d["train_orb"]],
                   [(n, Path(p), Path(o)) for n, p, o in d["routes"]])
+
+
+@pytest.fixture(scope="session")
+def tiny_dag(tmp_path_factory) -> dict[str, Path]:
+    """The workflow's test world run end to end once a session (tests/tiny_dag.py, about 2 minutes):
+    ``workdir``, the run's folder, which tests/test_workflow.py edits and reruns, and
+    ``reference``, a copy of its outputs taken before any test ran, which tests/test_slurm.py
+    compares the SLURM executor's with. The workers share it through a file lock."""
+    from filelock import FileLock
+
+    import tiny_dag
+
+    shared = session_dir(tmp_path_factory)
+    out = {"workdir": shared / "tiny_dag", "reference": shared / "tiny_dag_reference"}
+    with FileLock(str(shared / "tiny_dag.lock")):
+        done = shared / "tiny_dag.done"
+        if not done.exists():
+            tiny_dag.build(out["workdir"], out["reference"])
+            done.touch()
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -140,18 +167,19 @@ def good(tiny_trees, tmp_path_factory):
 
 def pytest_collection_modifyitems(session, config, items):
     """The files in the order pytest-xdist's loadfile hands them out (with --no-loadscope-reorder,
-    as `make test` runs it, on 5 workers), so that the 2 cores stay busy to the end: the three
-    learning runs (about half the suite's CPU; the first worker renders their stores, the other
-    two wait on its lock), the SLURM file (which mostly waits on the cluster's scheduling) and the
-    end-to-end workflow, one a worker, all from the start. A worker is sent its next file before
-    it runs the current one's last test, so each learning run is given a file of a few
-    milliseconds (``SHORT``) as its next: the long files after them go to the first worker that
-    is free, the largest first (``THEN``), and the rest fill in."""
-    first = ("test_learning_attention.py", "test_learning_concat.py", "test_learning_baseline.py", "test_slurm.py",
-             "test_workflow.py")
-    short = ("test_geometry.py", "test_splits.py", "test_error_budget.py")
-    then = ("test_adapt.py", "test_trainer.py", "test_synth_effects.py", "test_faults.py", "test_models.py",
-            "test_bad_input.py", "test_layouts.py", "test_cli_errors.py")
+    as `make test` runs it, on 3 workers): attention's learning run (the longest; its worker
+    renders the learning stores), the SLURM file (which mostly waits on the cluster's scheduling)
+    and the end-to-end workflow, one a worker, from the start. A worker is sent its next file
+    before it runs the current one's last test: attention's is a file of a few milliseconds
+    (``short``), so that the concat and baseline runs go to the first workers that are free (the
+    SLURM and workflow ones), not behind attention; then the largest of the rest (``then``). Five
+    workers, every long file from the start, took 1.2x the CPU: five CPU-bound processes on 2
+    cores (docs/BENCHMARKS.md, "The test suite")."""
+    first = ("test_learning_attention.py", "test_slurm.py", "test_workflow.py")
+    short = ("test_geometry.py",)
+    then = ("test_learning_concat.py", "test_learning_baseline.py", "test_adapt.py", "test_trainer.py",
+            "test_synth_effects.py", "test_faults.py", "test_models.py", "test_bad_input.py", "test_layouts.py",
+            "test_cli_errors.py")
     rank = {name: i for i, name in enumerate(first + short + then)}
     items.sort(key=lambda item: rank.get(Path(str(item.fspath)).name, len(rank)))
 

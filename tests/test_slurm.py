@@ -6,13 +6,16 @@ The runner is ``.venv-slurm`` (``make slurm-venv``: Snakemake and
 snakemake-executor-plugin-slurm 2.8.0, pinned in requirements-slurm.lock); the
 jobs' ``orbsfm`` commands come from the test's own environment, on PATH.
 
-One DAG, the tiny world's Table I (synth, prepare, ORB, manifest, two
-trainings, inference, SOA, the guess, evaluation, the table), runs twice: once
-locally and once through SLURM with the test profile (its short jobs in three
-group jobs, the trainings alone), and during the SLURM
-run the attention training job is cancelled with ``scancel`` after its first
-checkpoint. Marked ``slurm``; skipped, with the reason, only where the
-Debian packages cannot be installed (no root, no apt-get, no registry).
+The tiny world's Table I (synth, prepare, ORB, manifest, two trainings,
+inference, SOA, the guess, evaluation, the table) runs through SLURM with the
+test profile (its short jobs in three group jobs, the trainings alone), and is
+compared with the session's local run of the same world (``tiny_dag`` in
+conftest.py, which tests/test_workflow.py uses too). During the SLURM run the
+attention training job is cancelled with ``scancel`` while it writes its
+second checkpoint (held before its rename by ``ORBSFM_HOLD_BEFORE_RENAME``, as
+in the kill test), so the first one stands to resume from. Marked ``slurm``;
+skipped, with the reason, only where the Debian packages cannot be installed
+(no root, no apt-get, no registry).
 """
 
 from __future__ import annotations
@@ -29,6 +32,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from tiny_dag import TINY_CONFIG, copy_workflow
+
 pytestmark = [pytest.mark.slurm, pytest.mark.workflow]
 
 REPO = Path(__file__).resolve().parents[1]
@@ -36,8 +41,9 @@ UP = REPO / "tests" / "cluster" / "slurm_up.sh"
 PROFILE = REPO / "tests" / "cluster" / "slurm-profile"
 RUNNER = REPO / ".venv-slurm" / "bin" / "snakemake"
 TARGET = "results/table1.csv"
-# long enough a training to be cancelled half-way: 24 steps, a checkpoint every 4
-TRAINING = {"iterations": 24, "checkpoint_every": 4}
+TINY = yaml.safe_load((REPO / TINY_CONFIG).read_text())
+# the attention training is cancelled while it writes its second checkpoint (of 2 steps, one a step)
+HOLD = "models/attention/train/checkpoint_latest.pt@2"
 SUBMITTED = re.compile(r"submitted with SLURM jobid (\d+)")
 
 
@@ -55,16 +61,6 @@ def cluster(tmp_path_factory):
     subprocess.run(["bash", str(UP), "stop", str(state)], capture_output=True)
 
 
-def _copy(dst: Path) -> Path:
-    for name in ("config", "workflow", "envs", "orbsfm", ".test"):
-        shutil.copytree(REPO / name, dst / name, ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copy(REPO / "Snakefile", dst / "Snakefile")
-    cfg = yaml.safe_load((REPO / ".test" / "config" / "config.yaml").read_text())
-    cfg["training"]["defaults"].update(TRAINING)
-    (dst / "slurm-test.yaml").write_text(yaml.safe_dump(cfg))
-    return dst
-
-
 def _env(base: dict[str, str]) -> dict[str, str]:
     # the jobs' `orbsfm` is this test's; the runner's bin goes first (the workflow puts it there too)
     path = os.pathsep.join([str(RUNNER.parent), str(Path(sys.executable).parent), base["PATH"]])
@@ -75,7 +71,7 @@ def _env(base: dict[str, str]) -> dict[str, str]:
 
 def _cmd(snakemake: str, workdir: Path, *args: str) -> list[str]:
     return [snakemake, TARGET, "-s", str(workdir / "Snakefile"), "-d", str(workdir), *args,
-            "--configfile", str(workdir / "slurm-test.yaml")]
+            "--configfile", str(workdir / TINY_CONFIG)]
 
 
 def _metrics(workdir: Path) -> dict[str, dict]:
@@ -95,25 +91,27 @@ def _squeue(env: dict[str, str]) -> dict[str, tuple[str, str]]:
     return {i: (state, comment) for i, state, comment in (line.split("|", 2) for line in res.stdout.splitlines())}
 
 
+def _held(workdir: Path) -> bool:
+    log = workdir / "logs" / "train" / "attention.log"
+    return log.exists() and "orbsfm: holding" in log.read_text(errors="replace")
+
+
 @pytest.fixture(scope="module")
-def runs(cluster, tmp_path_factory):
+def runs(cluster, tiny_dag, tmp_path_factory):
     if not RUNNER.exists():
         pytest.fail(f"{RUNNER} is missing: `make slurm-venv` creates it (`make test` does)")
-    local = _copy(tmp_path_factory.mktemp("local"))
-    res = subprocess.run(_cmd(str(RUNNER), local, "--cores", "2"), capture_output=True, text=True,
-                         env=_env(cluster), cwd=local)
-    assert res.returncode == 0, res.stderr[-3000:]
-
-    remote = _copy(tmp_path_factory.mktemp("remote"))
+    remote = copy_workflow(tmp_path_factory.mktemp("remote"))
     log = (remote / "snakemake.out").open("w")
     t0 = time.monotonic()
+    # every job sees the hold; only the attention training's second checkpoint matches it, and
+    # the resubmitted job resumes from the first, so its own first write is not held
     proc = subprocess.Popen(_cmd(str(RUNNER), remote, "--profile", str(PROFILE)), stdout=log,
-                            stderr=subprocess.STDOUT, env=_env(cluster), cwd=remote)
+                            stderr=subprocess.STDOUT, env={**_env(cluster), "ORBSFM_HOLD_BEFORE_RENAME": HOLD},
+                            cwd=remote)
     cancelled = None
-    work = remote / "models" / "attention" / "train"
-    try:  # cancel the attention training once it has written its first checkpoint
+    try:  # cancel the attention training once it holds its second checkpoint
         while proc.poll() is None and cancelled is None:
-            if (work / "checkpoint_latest.pt").exists():
+            if _held(remote):
                 for job, (state, comment) in _squeue(cluster).items():
                     if state == "RUNNING" and comment.startswith("rule_train_wildcards_attention"):
                         subprocess.run(["scancel", job], env=cluster, check=True)
@@ -129,7 +127,7 @@ def runs(cluster, tmp_path_factory):
     assert code == 0, out[-4000:]
     again = subprocess.run(_cmd(str(RUNNER), remote, "--profile", str(PROFILE)), capture_output=True,
                            text=True, env=_env(cluster), cwd=remote)
-    return {"local": local, "remote": remote, "log": out, "cancelled": cancelled, "again": again,
+    return {"local": tiny_dag["reference"], "remote": remote, "log": out, "cancelled": cancelled, "again": again,
             "jobs": _squeue(cluster), "wall": wall}
 
 
@@ -183,15 +181,17 @@ def test_a_cancelled_training_is_resubmitted_and_resumes(runs):
         with open(root / "models" / "attention" / "log.csv") as f:
             return [{k: r[k] for k in ("iteration", "total", "photometric", "val_total")} for r in csv.DictReader(f)]
     remote = losses(runs["remote"])
-    assert remote == losses(runs["local"]) and max(int(r["iteration"]) for r in remote) == TRAINING["iterations"]
+    assert remote == losses(runs["local"])
+    steps = [int(r["iteration"]) for r in remote if r["total"]]  # the others: validation rows
+    assert steps == list(range(1, TINY["training"]["defaults"]["iterations"] + 1)), steps
     # nothing half-written anywhere: no temporaries of the killed job, every output complete
     left = [p for p in runs["remote"].rglob(".*.tmp-*")]
     assert left == [], left
 
 
 def test_slurm_outputs_equal_the_local_run(runs):
-    local, remote = _metrics(runs["local"]), _metrics(runs["remote"])
-    assert len(local) == 5 and local == remote
+    local, remote = _metrics(runs["local"]), _metrics(runs["remote"])  # the local run built Tables I-III
+    assert len(remote) == 5 and {k: local[k] for k in remote} == remote
     for rel in ("models/baseline/checkpoint_best.pt", "models/attention/checkpoint_best.pt"):
         import torch
 

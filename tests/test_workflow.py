@@ -16,33 +16,15 @@ import yaml
 from conftest import REPO
 from orbsfm.io.store import open_prepared
 from orbsfm.orb.params import OrbParams, orb_id
+from tiny_dag import TINY_CONFIG, copy_workflow, snakemake, snakemake_command
 
 pytestmark = pytest.mark.workflow
 
-TINY_CONFIG = ".test/config/config.yaml"  # the workflow's test world, runnable by anyone
 TINY = yaml.safe_load((REPO / TINY_CONFIG).read_text())
 ORB_ID = orb_id(OrbParams.from_mapping(TINY["orb"]))
 # what an ORB change reruns: every cache, and the attention run (3 predictions, 3 + 1 adaptations, tables, figures)
 ORB_RUN_JOBS = {"orb": 7, "train": 1, "infer": 3, "adapt": 4, "evaluate": 7, "table": 3, "plot_trajectories": 3,
                 "plot_attention": 1}
-
-
-def snakemake_command(workdir: Path, *args: str, config: str = TINY_CONFIG) -> tuple[list[str], dict[str, str]]:
-    """The command line and environment of a Snakemake run in ``workdir``."""
-    # --configfile takes several values: keep it last, after the targets
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(workdir / "Snakefile"), "-d", str(workdir), *args,
-           "--configfile", str(workdir / config)]
-    # no venv on the PATH, as when `.venv/bin/snakemake` is typed in a plain shell: the workflow finds `orbsfm`
-    venv_bin = str(Path(sys.executable).parent)
-    path = os.pathsep.join(p for p in os.environ["PATH"].split(os.pathsep) if p != venv_bin)
-    env = {**os.environ, "PATH": path}
-    env.pop("VIRTUAL_ENV", None)
-    return cmd, env
-
-
-def snakemake(workdir: Path, *args: str, config: str = TINY_CONFIG) -> subprocess.CompletedProcess:
-    cmd, env = snakemake_command(workdir, *args, config=config)
-    return subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=workdir)
 
 
 def planned(workdir: Path, changes: dict | None = None, *targets: str) -> dict[str, int]:
@@ -67,38 +49,11 @@ def planned(workdir: Path, changes: dict | None = None, *targets: str) -> dict[s
     return counts
 
 
-def copy_workflow(wd: Path, *extra: str) -> Path:
-    """The workflow, its configs and the package copied to ``wd`` (and ``extra`` folders)."""
-    for name in ("config", "workflow", "envs", "orbsfm", ".test", *extra):
-        shutil.copytree(REPO / name, wd / name, ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copy(REPO / "Snakefile", wd / "Snakefile")
-    return wd
-
-
-SYNTH_RULES = ("synth_kitti_raw_calib", "synth_kitti_raw_drive", "synth_kitti_odometry", "synth_vkitti2")
-
-
 @pytest.fixture(scope="module")
-def workdir(tmp_path_factory) -> Path:
-    """A copy of the workflow and package (so tests may edit its sources), run once: the
-    rendered downloads first, then, with them read-only (a user's shared KITTI copy), the rest.
-    Writable again after: here the downloads are rule outputs, and Snakemake refuses even to
-    plan a rerun of a write-protected output (the tests that edit the renderer plan one)."""
-    from conftest import read_only
-
-    wd = copy_workflow(tmp_path_factory.mktemp("workflow"))
-    res = snakemake(wd, "--cores", "2", "--until", *SYNTH_RULES)
-    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    data = wd / "data"
-    before = sorted((str(p.relative_to(data)), p.stat().st_mtime_ns) for p in data.rglob("*"))
-    with read_only(data) as enforced:
-        if enforced:
-            with pytest.raises(OSError):
-                (data / "written_by_the_test").write_text("x")
-        res = snakemake(wd, "--cores", "2")
-        assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    assert sorted((str(p.relative_to(data)), p.stat().st_mtime_ns) for p in data.rglob("*")) == before
-    return wd
+def workdir(tiny_dag) -> Path:
+    """The session's run of the test world (tests/tiny_dag.py): a copy of the workflow and package,
+    run once, the rendered downloads read-only while the rest ran. This module's tests edit it."""
+    return tiny_dag["workdir"]
 
 
 def test_dag_builds_every_prepared_store(workdir):
@@ -218,6 +173,17 @@ def test_training_rule_writes_protected_checkpoints(workdir):
     assert planned(workdir, None, target) == {}
     # a training-only change schedules training and nothing upstream of it
     assert planned(workdir, {("training", "defaults", "lr"): 2e-4}, target) == {"train": 1}
+
+
+def test_the_training_log_holds_every_step_and_every_validation_once(workdir):
+    """2 steps, validation every 2: the loop's validation after step 2 is the last (the command
+    validated the final weights a second time, a repeated row and a second best checkpoint)."""
+    import csv
+
+    with open(workdir / "models" / "attention" / "log.csv") as f:
+        rows = [(r["iteration"], bool(r["total"]), bool(r["val_total"])) for r in csv.DictReader(f)]
+    assert TINY["training"]["defaults"]["iterations"] == 2 and TINY["training"]["defaults"]["val_every"] == 2
+    assert rows == [("1", True, False), ("2", True, False), ("2", False, True)], rows
 
 
 def test_every_table_cell_is_predicted_and_evaluated(workdir):

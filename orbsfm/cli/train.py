@@ -50,7 +50,8 @@ def run(args: argparse.Namespace) -> int:
     trainer.resume()
     trainer.train(progress=not args.quiet)
     if val_set is not None:
-        trainer.validate_and_keep_best()
+        if trainer.iteration % opt.val_every:  # the final weights, unless the loop's last step validated them
+            trainer.validate_and_keep_best()
     elif not (work / "checkpoint_best.pt").exists():
         trainer.save_checkpoint("best")  # no validation drives: the last weights are the best we know
     record = Recording("orbsfm train", [args.manifest, *stores])  # the outputs' sidecars: made from these
