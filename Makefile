@@ -54,9 +54,8 @@ all: $(STAMP)
 # Three workers on the 2 cores, one test file each at a time, in the order tests/conftest.py
 # gives: attention's learning run, the SLURM file (which mostly waits on the cluster's
 # scheduling, so a third worker uses the core it leaves) and the workflow from the start, then
-# the other two learning runs on the first workers free, then the rest. Five workers took 1.2x
-# the CPU (docs/BENCHMARKS.md, "The test suite"). The SLURM test starts a one-node cluster
-# (tests/cluster/slurm_up.sh; root, apt-get) and runs the runner venv.
+# the other two learning runs on the first two workers free, then the rest. The SLURM test
+# starts a one-node cluster (tests/cluster/slurm_up.sh; root, apt-get) and runs the runner venv.
 # --no-compile (above): pip byte-compiles the 10,000 files of the venv at install, about a
 # minute of a fresh set-up; Python compiles what it imports, once, on first use, and keeps it
 # in __pycache__ -- unless PYTHONDONTWRITEBYTECODE is set (as on the project's VMs), when every

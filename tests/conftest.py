@@ -169,18 +169,18 @@ def pytest_collection_modifyitems(session, config, items):
     """The files in the order pytest-xdist's loadfile hands them out (with --no-loadscope-reorder,
     as `make test` runs it, on 3 workers): attention's learning run (the longest; its worker
     renders the learning stores), the SLURM file (which mostly waits on the cluster's scheduling)
-    and the end-to-end workflow, one a worker, from the start. A worker is sent its next file
-    before it runs the current one's last test: attention's is a file of a few milliseconds
-    (``short``), so that the concat and baseline runs go to the first workers that are free (the
-    SLURM and workflow ones), not behind attention; then the largest of the rest (``then``). Five
-    workers, every long file from the start, took 1.2x the CPU: five CPU-bound processes on 2
-    cores (docs/BENCHMARKS.md, "The test suite")."""
-    first = ("test_learning_attention.py", "test_slurm.py", "test_workflow.py")
-    short = ("test_geometry.py",)
-    then = ("test_learning_concat.py", "test_learning_baseline.py", "test_adapt.py", "test_trainer.py",
-            "test_synth_effects.py", "test_faults.py", "test_models.py", "test_bad_input.py", "test_layouts.py",
-            "test_cli_errors.py")
-    rank = {name: i for i, name in enumerate(first + short + then)}
+    and the end-to-end workflow, one a worker, from the start; then the concat and baseline runs
+    on the first two workers free; then the largest of the rest (``then``).
+
+    A worker is sent another file whenever two or fewer of its tests are left, one file at a
+    time, so a file of a single test is always sent with the next one: each learning run is
+    followed by a short file of several tests (``short``), that keeps its worker from taking
+    the next long one too (in 945 s at 1b44e74 the workflow's worker ran both, to the end)."""
+    first = ("test_learning_attention.py", "test_slurm.py", "test_workflow.py", "test_geometry.py")
+    then = ("test_learning_concat.py", "test_splits.py", "test_learning_baseline.py", "test_error_budget.py",
+            "test_adapt.py", "test_trainer.py", "test_synth_effects.py", "test_faults.py", "test_models.py",
+            "test_bad_input.py", "test_layouts.py", "test_cli_errors.py")
+    rank = {name: i for i, name in enumerate(first + then)}
     items.sort(key=lambda item: rank.get(Path(str(item.fspath)).name, len(rank)))
 
 
