@@ -3,8 +3,8 @@
     .venv/bin/python benchmarks/bench_concurrency.py [--processes 2 3 5] [--passes 60] [--repeats 2]
 
 Starts P processes at once, each timing ``--passes`` forward and backward passes
-of benchmarks/calibrate_cpu.py's small convolutional net on one thread (the
-learning tests' kind of work), and reports the CPU seconds each process spent
+of benchmarks/calibrate_cpu.py's small convolutional net on one thread
+(``calibrate_cpu.py --process-cpu``: the learning tests' kind of work), and reports the CPU seconds each process spent
 (its own ``time.process_time``) and the wall time of the batch, per P; the P
 values alternate over ``--repeats`` rounds so that a drifting VM spreads over
 all of them. Equal CPU per process at every P: the kernel shares the cores at
@@ -19,30 +19,16 @@ import statistics
 import subprocess
 import sys
 import time
+from pathlib import Path
 
-WORKER = """
-import time, torch
-torch.set_num_threads(1)
-torch.manual_seed(0)
-net = torch.nn.Sequential(
-    torch.nn.Conv2d(3, 32, 3, padding=1), torch.nn.ReLU(), torch.nn.Conv2d(32, 64, 3, stride=2, padding=1),
-    torch.nn.ReLU(), torch.nn.Conv2d(64, 64, 3, stride=2, padding=1), torch.nn.ReLU(),
-    torch.nn.Conv2d(64, 1, 3, padding=1))
-x = torch.rand(4, 3, 64, 128)
-net(x).mean().backward()  # warm-up
-c0 = time.process_time()
-for _ in range({passes}):
-    net.zero_grad()
-    net(x).mean().backward()
-print(time.process_time() - c0)
-"""
+CALIBRATE = Path(__file__).resolve().parent / "calibrate_cpu.py"
 
 
 def batch(processes: int, passes: int) -> tuple[list[float], float]:
     """CPU seconds of each of ``processes`` workers started together, and the batch's wall time."""
     t0 = time.perf_counter()
-    procs = [subprocess.Popen([sys.executable, "-c", WORKER.format(passes=passes)], stdout=subprocess.PIPE, text=True)
-             for _ in range(processes)]
+    cmd = [sys.executable, str(CALIBRATE), "--process-cpu", "--passes", str(passes)]
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True) for _ in range(processes)]
     cpu = [float(p.communicate()[0]) for p in procs]
     return cpu, time.perf_counter() - t0
 

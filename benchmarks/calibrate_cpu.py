@@ -21,6 +21,9 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--passes", type=int, default=30)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--process-cpu", action="store_true",
+                    help="print only the CPU seconds (time.process_time) of one timed set of passes "
+                         "(benchmarks/bench_concurrency.py runs several at once)")
     args = ap.parse_args()
 
     import torch
@@ -48,6 +51,11 @@ def main() -> None:
         return time.perf_counter() - t0
 
     torch_passes()  # warm-up
+    if args.process_cpu:
+        c0 = time.process_time()
+        torch_passes()
+        print(time.process_time() - c0)
+        return
     print(json.dumps({"conv_passes_s": round(statistics.median(torch_passes() for _ in range(args.repeats)), 3),
                       "python_loop_s": round(statistics.median(python_loop() for _ in range(args.repeats)), 3),
                       "passes": args.passes}))
