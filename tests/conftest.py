@@ -170,12 +170,13 @@ def pytest_collection_modifyitems(session, config, items):
     as `make test` runs it, on 3 workers): attention's learning run (the longest; its worker
     renders the learning stores), the SLURM file (which mostly waits on the cluster's scheduling)
     and the end-to-end workflow, one a worker, from the start; then the concat and baseline runs
-    on the first two workers free; then the largest of the rest (``then``).
+    on the first two workers free; then the largest of the rest.
 
     A worker is sent another file whenever two or fewer of its tests are left, one file at a
     time, so a file of a single test is always sent with the next one: each learning run is
-    followed by a short file of several tests (``short``), that keeps its worker from taking
-    the next long one too (in 945 s at 1b44e74 the workflow's worker ran both, to the end)."""
+    followed by a short file of several tests (test_geometry, test_splits, test_error_budget),
+    that keeps its worker from taking the next long one too (at 1b44e74, without them, the
+    workflow's worker ran concat and then baseline, to the end)."""
     first = ("test_learning_attention.py", "test_slurm.py", "test_workflow.py", "test_geometry.py")
     then = ("test_learning_concat.py", "test_splits.py", "test_learning_baseline.py", "test_error_budget.py",
             "test_adapt.py", "test_trainer.py", "test_synth_effects.py", "test_faults.py", "test_models.py",

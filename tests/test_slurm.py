@@ -32,7 +32,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from tiny_dag import TINY_CONFIG, copy_workflow
+from tiny_dag import TINY_CONFIG, copy_workflow, held_log
 
 pytestmark = [pytest.mark.slurm, pytest.mark.workflow]
 
@@ -91,11 +91,6 @@ def _squeue(env: dict[str, str]) -> dict[str, tuple[str, str]]:
     return {i: (state, comment) for i, state, comment in (line.split("|", 2) for line in res.stdout.splitlines())}
 
 
-def _held(workdir: Path) -> bool:
-    log = workdir / "logs" / "train" / "attention.log"
-    return log.exists() and "orbsfm: holding" in log.read_text(errors="replace")
-
-
 @pytest.fixture(scope="module")
 def runs(cluster, tiny_dag, tmp_path_factory):
     if not RUNNER.exists():
@@ -111,7 +106,7 @@ def runs(cluster, tiny_dag, tmp_path_factory):
     cancelled = None
     try:  # cancel the attention training once it holds its second checkpoint
         while proc.poll() is None and cancelled is None:
-            if _held(remote):
+            if held_log(remote) is not None:
                 for job, (state, comment) in _squeue(cluster).items():
                     if state == "RUNNING" and comment.startswith("rule_train_wildcards_attention"):
                         subprocess.run(["scancel", job], env=cluster, check=True)

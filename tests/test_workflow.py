@@ -16,7 +16,7 @@ import yaml
 from conftest import REPO
 from orbsfm.io.store import open_prepared
 from orbsfm.orb.params import OrbParams, orb_id
-from tiny_dag import TINY_CONFIG, copy_workflow, snakemake, snakemake_command
+from tiny_dag import TINY_CONFIG, copy_workflow, held_log, snakemake, snakemake_command
 
 pytestmark = pytest.mark.workflow
 
@@ -518,16 +518,6 @@ def _kill_dag(proc: subprocess.Popen) -> None:
     proc.wait(timeout=60)
 
 
-def _held_log(wd: Path) -> Path | None:
-    for log in (wd / "logs").rglob("*.log"):
-        try:
-            if "orbsfm: holding" in log.read_text(errors="replace"):
-                return log
-        except OSError:
-            continue
-    return None
-
-
 def _temporaries(wd: Path) -> list[str]:
     return sorted(str(p.relative_to(wd)) for p in wd.rglob(".*.tmp-*"))
 
@@ -571,7 +561,7 @@ def test_a_dag_killed_at_four_points_finishes_on_rerun_with_the_same_tables_from
                 proc = subprocess.Popen(cmd, cwd=wd, env={**env, "ORBSFM_HOLD_BEFORE_RENAME": hold},
                                         stdout=f, stderr=subprocess.STDOUT, text=True)
             start = time.monotonic()
-            while (log := _held_log(wd)) is None:
+            while (log := held_log(wd)) is None:
                 assert proc.poll() is None, f"{what}: Snakemake ended before the hold: {output.read_text()[-3000:]}"
                 assert time.monotonic() - start < 600, f"{what}: no hold after 10 minutes"
                 time.sleep(0.2)

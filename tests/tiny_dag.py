@@ -14,6 +14,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parent.parent
 TINY_CONFIG = ".test/config/config.yaml"  # the workflow's test world, runnable by anyone
 SYNTH_RULES = ("synth_kitti_raw_calib", "synth_kitti_raw_drive", "synth_kitti_odometry", "synth_vkitti2")
@@ -46,6 +48,17 @@ def copy_workflow(wd: Path, *extra: str) -> Path:
     return wd
 
 
+def held_log(wd: Path) -> Path | None:
+    """The job log under ``wd/logs`` of a writer held by ``ORBSFM_HOLD_BEFORE_RENAME``, or None."""
+    for log in (wd / "logs").rglob("*.log"):
+        try:
+            if "orbsfm: holding" in log.read_text(errors="replace"):
+                return log
+        except OSError:
+            continue
+    return None
+
+
 def build(wd: Path, reference: Path) -> None:
     """Copy the workflow and package to ``wd`` (so tests may edit its sources) and run it: the
     rendered downloads first, then, with them read-only (a user's shared KITTI copy), the rest;
@@ -66,12 +79,8 @@ def build(wd: Path, reference: Path) -> None:
     before = sorted((str(p.relative_to(data)), p.stat().st_mtime_ns) for p in data.rglob("*"))
     with read_only(data) as enforced:
         if enforced:
-            try:
+            with pytest.raises(OSError):
                 (data / "written_by_the_test").write_text("x")
-            except OSError:
-                pass
-            else:
-                raise AssertionError(f"{data} should be read-only")
         res = snakemake(wd, "--cores", "2")
         assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     after = sorted((str(p.relative_to(data)), p.stat().st_mtime_ns) for p in data.rglob("*"))
