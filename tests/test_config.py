@@ -48,6 +48,9 @@ def test_wrong_type_is_named_with_its_path(default):
     bad["prepare"]["height"] = "256"
     with pytest.raises(ConfigError, match=r"prepare\.height: '256' has the wrong type, expected integer"):
         validate_config(bad, base_dir=REPO)
+    bad["prepare"]["height"] = 32  # a multiple of 32 the DepthNet cannot take: named before any job
+    with pytest.raises(ConfigError, match=r"prepare\.height: 32 is less than the minimum of 64"):
+        validate_config(bad, base_dir=REPO)
 
 
 def test_unquoted_yaml_date_is_caught(default):

@@ -106,6 +106,9 @@ def test_encoder_feature_pyramid():
 def test_depthnet_rejects_bad_shapes(depth18):
     with pytest.raises(ValueError, match=r"\(B, 3, H, W\).*multiples of 32"):
         depth18(torch.zeros(1, 3, 250, 832))
+    with pytest.raises(ValueError, match=r"multiples of 32, at least 64, got \(1, 3, 32, 96\)"):
+        depth18(torch.zeros(1, 3, 32, 96))  # a 1-pixel-high 1/32 scale: reflection padding would fail inside
+    assert depth18(torch.zeros(1, 3, 64, 64)).shape == (1, 1, 64, 64)
     with pytest.raises(ValueError, match=r"\(B, 3, H, W\)"):
         depth18(torch.zeros(1, 4, 256, 832))
     with pytest.raises(ValueError, match=r"\(B, 3, H, W\)"):

@@ -121,16 +121,17 @@ class DepthNet(nn.Module):
         """Disparity of an image.
 
         Args:
-            x: normalised RGB (B, 3, H, W), H and W multiples of 32.
+            x: normalised RGB (B, 3, H, W), H and W multiples of 32 and at least 64 (the
+                decoder pads the 1/32 scale by a pixel each side, which needs 2 of them).
             all_scales: return the 4 scales instead of the full one.
 
         Returns:
             (B, 1, H, W) disparity in (0.01, 10.01); with ``all_scales`` a list
             of 4, scale s (B, 1, H/2^s, W/2^s), full scale first. Depth = 1 / disp.
         """
-        if x.dim() != 4 or x.shape[1] != 3 or x.shape[2] % 32 or x.shape[3] % 32 or x.shape[2] == 0 or x.shape[3] == 0:
+        if x.dim() != 4 or x.shape[1] != 3 or any(n % 32 or n < 64 for n in x.shape[2:]):
             raise InvalidValueError(
-                f"DepthNet expects x: (B, 3, H, W) with H and W positive multiples of 32, got {tuple(x.shape)}"
+                f"DepthNet expects x: (B, 3, H, W) with H and W multiples of 32, at least 64, got {tuple(x.shape)}"
             )
         disps = self.decoder(self.encoder(x), all_scales=all_scales)
         return disps if all_scales else disps[0]

@@ -223,8 +223,9 @@ properties:
     required: [width, height, interpolation]
     properties:
       compression: {enum: [none, lz4, zstd], default: none, description: "codec of the frame chunks"}
-      width: {type: integer, minimum: 32, maximum: 4096, multipleOf: 32}
-      height: {type: integer, minimum: 32, maximum: 4096, multipleOf: 32}
+      # the DepthNet's decoder pads its 1/32 scale by a pixel a side: at least 2 pixels there
+      width: {type: integer, minimum: 64, maximum: 4096, multipleOf: 32}
+      height: {type: integer, minimum: 64, maximum: 4096, multipleOf: 32}
       interpolation: {enum: [area, linear, cubic]}
 
   orb:
