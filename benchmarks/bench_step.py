@@ -13,6 +13,13 @@ Prints seconds a step (median over ``--steps`` after 2 warm-up steps) and the ra
 ``--first-conv``: instead, the new default's ORB PoseNets with their first
 convolution over the keypoints only (SparseInputConv2d, as trained) against
 the same weights through the dense convolution.
+
+``--knobs``: instead, what each cheaper setting of one training option would save:
+the default's step against the default with that one option changed (``KNOBS``),
+per PoseNet, all trainers built first and then stepped in turn, two steps each a
+round, so that the VM's drift falls on every setting alike; the process's CPU time
+a step (``time.process_time``), medians. ``--prepared``/``--orb`` read other stores
+(for example those of ``orbsfm.experiments.learning.build_stores``).
 """
 
 from __future__ import annotations
@@ -54,11 +61,51 @@ def step_times(options: dict, prepared: list[Path], orb: list[Path], steps: int,
     return times
 
 
+KNOBS = {"pose_width=0.125": {"pose_width": 0.125}, "depth_width=0.125": {"depth_width": 0.125},
+         "batch_size=3": {"batch_size": 3}, "loss_scales=3": {"loss_scales": 3},
+         "pose_mirror=false": {"pose_mirror": False}}
+
+
+def knob_step_cpu(options: dict, prepared: list[Path], orb: list[Path], rounds: int) -> dict[str, float]:
+    """Median CPU seconds a step of ``options`` and of each of ``KNOBS`` over it (see the module's text)."""
+    import time
+
+    from orbsfm.data.snippets import SnippetDataset
+    from orbsfm.train.options import RunOptions
+    from orbsfm.train.trainer import Trainer
+
+    settings = {"default": {}, **KNOBS}
+    trainers, tmp = {}, tempfile.TemporaryDirectory()
+    with tmp:
+        for name, knob in settings.items():
+            opt = RunOptions.from_mapping({**options, **knob, "iterations": 10**6, "checkpoint_every": 10**9,
+                                           "num_workers": 0})
+            trainer = Trainer(opt, SnippetDataset(prepared, orb if opt.uses_orb else None), None,
+                              Path(tmp.name) / name, device="cpu")
+            trainer.iteration = opt.antisymmetric_ramp[1]  # past the ramp: the exactly antisymmetric network
+            trainers[name] = (trainer, list(trainer._loader(trainer.iteration, trainer.iteration + 2 * (rounds + 1))))
+        cpu: dict[str, list[float]] = {name: [] for name in settings}
+        for r in range(rounds + 1):  # round 0 warms up
+            for name, (trainer, batches) in trainers.items():
+                for batch in batches[2 * r: 2 * r + 2]:
+                    c0 = time.process_time()
+                    trainer.step(batch)
+                    trainer.iteration += 1
+                    if r:
+                        cpu[name].append(time.process_time() - c0)
+    return {name: statistics.median(v) for name, v in cpu.items()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--steps", type=int, default=10)
     ap.add_argument("--first-conv", action="store_true", help="sparse against dense first conv of the ORB PoseNets")
+    ap.add_argument("--knobs", action="store_true", help="the default against each of KNOBS, CPU time a step")
+    ap.add_argument("--rounds", type=int, default=7, help="--knobs: measured rounds of two steps a setting")
+    ap.add_argument("--prepared", type=Path, default=None, help="folder of prepared training stores")
+    ap.add_argument("--orb", type=Path, default=None, help="folder of their ORB stores (the same names)")
+    ap.add_argument("--posenets", nargs="+", default=["baseline", "concat", "attention"])
     args = ap.parse_args()
 
     import torch
@@ -67,12 +114,19 @@ def main() -> None:
 
     torch.set_num_threads(args.threads)
     config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
-    prepared = sorted((REPO / "prepared" / "kitti_raw").glob("*.zarr"))
+    prepared = sorted((args.prepared or REPO / "prepared" / "kitti_raw").glob("*.zarr"))
     oid = orb_id(OrbParams.from_mapping(config["orb"]))
-    orb = [REPO / "orb" / oid / "kitti_raw" / p.name for p in prepared]
+    orb = [(args.orb or REPO / "orb" / oid / "kitti_raw") / p.name for p in prepared]
     if not prepared or not all(o.exists() for o in orb):
         raise SystemExit("no prepared/kitti_raw stores with their ORB cache: run `make demo` first")
     new = config["training"]["defaults"]
+    if args.knobs:
+        for posenet in args.posenets:
+            cpu = knob_step_cpu({**new, "posenet": posenet}, prepared, orb, args.rounds)
+            base = cpu.pop("default")
+            print(json.dumps({"posenet": posenet, "default_cpu_s_per_step": round(base, 3),
+                              **{f"{k} (x the default)": round(v / base, 2) for k, v in cpu.items()}}), flush=True)
+        return
     old = {"depth_encoder": 18, "batch_size": new["batch_size"], "lr": 1e-4, "seed": 0}
     if args.first_conv:
         for posenet in ("concat", "attention"):
