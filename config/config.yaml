@@ -95,7 +95,10 @@ training:
                                   # depth), then the swap weight grows to 1 (exactly antisymmetric)
     loss_scales: 4                # photometric loss at 128x64 .. 16x8: large image motion seen small
     iterations: 400               # at 300 the outcome depends on the seed (the baseline missed the guess on 2
-                                  # seeds of 2); at 400 every PoseNet beat it on every unseen route, 2 seeds
+                                  # seeds of 2); at 400 every PoseNet beat it on every validation route, 2 seeds
+                                  # (issue 12); on the test routes, 3 seeds x 2 kernel paths, at least 5 of 18
+                                  # runs miss, against 1 at 600 steps, which costs 1.5x the training and more
+                                  # than `make test`'s 15 minutes allow (docs/BENCHMARKS.md, "600 steps")
     batch_size: 4
     lr: 1.0e-3                    # 10x the paper's, for small networks and a short run
     warmup: 50                    # linear warm-up steps, then constant
