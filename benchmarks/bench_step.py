@@ -18,8 +18,9 @@ the same weights through the dense convolution.
 the default's step against the default with that one option changed (``KNOBS``),
 per PoseNet, all trainers built first and then stepped in turn, two steps each a
 round, so that the VM's drift falls on every setting alike; the process's CPU time
-a step (``time.process_time``), medians. ``--prepared``/``--orb`` read other stores
-(for example those of ``orbsfm.experiments.learning.build_stores``).
+a step (``time.process_time``), medians. ``--prepared``/``--orb`` read other stores:
+every ``*.zarr`` in the folder trains, so give ``orbsfm.experiments.learning.build_stores``'
+drive stores without its ``route_*`` ones.
 """
 
 from __future__ import annotations
@@ -114,11 +115,13 @@ def main() -> None:
 
     torch.set_num_threads(args.threads)
     config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
-    prepared = sorted((args.prepared or REPO / "prepared" / "kitti_raw").glob("*.zarr"))
+    folder = args.prepared or REPO / "prepared" / "kitti_raw"
+    prepared = sorted(folder.glob("*.zarr"))
     oid = orb_id(OrbParams.from_mapping(config["orb"]))
     orb = [(args.orb or REPO / "orb" / oid / "kitti_raw") / p.name for p in prepared]
     if not prepared or not all(o.exists() for o in orb):
-        raise SystemExit("no prepared/kitti_raw stores with their ORB cache: run `make demo` first")
+        raise SystemExit(f"no prepared stores with their ORB cache under {folder}: run `make demo` first, "
+                         "or name them with --prepared and --orb")
     new = config["training"]["defaults"]
     if args.knobs:
         for posenet in args.posenets:
