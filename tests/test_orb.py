@@ -294,3 +294,33 @@ def test_orb_records_written_as_chunk_files_are_the_bytes_zarr_writes(tmp_path, 
     assert files == sorted(p.relative_to(stores[True]) for p in stores[True].rglob("*") if p.is_file())
     for f in files:
         assert (stores[True] / f).read_bytes() == (stores[False] / f).read_bytes(), f
+
+
+def test_an_orb_chunk_cut_to_any_length_is_an_input_error_naming_its_frames(tmp_path):
+    """c-blosc 1 decodes from its header alone, so a cut chunk was read past its end (other
+    records, or a segmentation fault: CI, stop 30). Every cut length, the header's own 16 bytes
+    included, is now refused; chunk 1 still reads, and so does the whole chunk put back."""
+    from orbsfm.errors import InputError
+    from orbsfm.orb.store import RECORD_BYTES, OrbWriter, open_orb
+
+    rng = np.random.default_rng(3)
+    n, k = 16, 200
+    w = OrbWriter(tmp_path / "s.zarr", n, k, block=16)
+    for _ in range(n):
+        w.append(np.where(rng.random((k, RECORD_BYTES)) < 0.5, rng.integers(0, 256, (k, RECORD_BYTES)), 0)
+                 .astype(np.uint8), k)
+    w.finish({})
+    whole = open_orb(tmp_path / "s.zarr").frames(0, n).descriptors
+    chunk = tmp_path / "s.zarr" / "records" / "c" / "0" / "0" / "0"
+    full = chunk.read_bytes()
+    cuts = [0, 1, 15, 16, 17, len(full) // 4, len(full) // 2, len(full) - 1]
+    for cut in cuts:
+        chunk.write_bytes(full[:cut])
+        store = open_orb(tmp_path / "s.zarr")
+        with pytest.raises(InputError) as e:
+            store.frames(0, 8)
+        assert str(e.value).startswith(f"{tmp_path / 's.zarr'}: frames 0-7 cannot be read: a damaged chunk"), e.value
+        assert f"a blosc chunk of {cut} bytes" in str(e.value), e.value
+        assert np.array_equal(store.frames(8, n).descriptors, whole[8:])
+    chunk.write_bytes(full)
+    assert np.array_equal(open_orb(tmp_path / "s.zarr").frames(0, n).descriptors, whole)

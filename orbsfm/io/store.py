@@ -187,6 +187,10 @@ def open_complete_group(path: Path, what: str):
     :class:`InputError` naming ``path`` (``what``: "prepared store", "ORB store")."""
     import zarr
 
+    from orbsfm.io.checked_blosc import install
+
+    install()  # a truncated lz4 chunk is an error, not a read past its end
+
     if not path.is_dir():
         raise InputError(path, f"{what} does not exist")
     try:
