@@ -1,11 +1,10 @@
-"""The project's set-up promises: pins agree everywhere, the CLI is fast."""
+"""The project's set-up promises: pins agree everywhere, the CLI imports nothing heavy."""
 
 from __future__ import annotations
 
 import re
 import subprocess
 import sys
-import time
 import tomllib
 
 import yaml
@@ -50,12 +49,20 @@ def test_every_rule_file_names_the_conda_env():
         assert text.count("log:") >= n_rules, smk.name
 
 
-def test_cli_help_is_fast_and_imports_nothing_heavy():
-    code = ("import sys, time; t=time.time(); from orbsfm.cli.main import build_parser; build_parser(); "
-            "print(time.time()-t); print(all(m not in sys.modules for m in ('torch','cv2','zarr','numpy')))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-    assert float(out[0]) < 0.5
-    assert out[1] == "True"
-    t = time.time()
-    subprocess.run([sys.executable, "-m", "orbsfm.cli.main", "--help"], capture_output=True, check=True)
-    assert time.time() - t < 3.0
+HEAVY = ("torch", "cv2", "zarr", "numpy", "matplotlib", "snakemake")
+
+
+def test_cli_help_imports_nothing_heavy():
+    """What keeps `orbsfm --help` and the parser fast: neither imports a heavy library. Asserted on
+    the imports, not on a time (a busy machine must not fail a test); the time is a benchmark:
+    benchmarks/bench_cli_start.py (docs/BENCHMARKS.md, "The test suite")."""
+    code = ("import sys; from orbsfm.cli.main import build_parser; build_parser(); "
+            f"print(sorted(m for m in {HEAVY!r} if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out
+    res = subprocess.run([sys.executable, "-X", "importtime", "-m", "orbsfm.cli.main", "--help"],
+                         capture_output=True, text=True, check=True)
+    assert "usage: orbsfm" in res.stdout and "infer" in res.stdout, res.stdout[:500]
+    imported = {line.split("|")[-1].strip() for line in res.stderr.splitlines() if line.startswith("import time:")}
+    assert "orbsfm.cli" in imported  # the log is read: the command's own package is in it
+    assert not imported & set(HEAVY), sorted(imported & set(HEAVY))
