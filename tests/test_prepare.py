@@ -123,3 +123,17 @@ def test_compressed_stores_hold_the_same_frames(tiny_trees, tmp_path, codec):
     assert b.attrs["provenance"]["parameters"]["compression"] == codec
     size = lambda p: sum(f.stat().st_size for f in (p / "rgb").rglob("*") if f.is_file())
     assert size(packed) < 0.9 * size(plain)
+    # a compressed frame cut short is named by its reader (lz4: c-blosc decodes from its header alone,
+    # orbsfm/io/checked_blosc.py checks the length first), and the other frames still read
+    from conftest import first_chunk
+    from orbsfm.errors import InputError
+
+    chunk = first_chunk(packed, "rgb")
+    chunk.write_bytes(chunk.read_bytes()[: chunk.stat().st_size // 2])
+    cut = open_prepared(packed)
+    with pytest.raises(InputError) as e:
+        cut.frames(0, 1)
+    assert str(e.value).startswith(f"{packed}: frames 0-0 cannot be read: a damaged chunk"), e.value
+    if codec == "lz4":  # found by the length check, before c-blosc reads past the chunk's end
+        assert f"a blosc chunk of {chunk.stat().st_size} bytes whose header says" in str(e.value), e.value
+    assert np.array_equal(cut.frames(1, 3), a.rgb[1:3])
