@@ -300,6 +300,7 @@ def test_an_orb_chunk_cut_to_any_length_is_an_input_error_naming_its_frames(tmp_
     """c-blosc 1 decodes from its header alone, so a cut chunk was read past its end (other
     records, or a segmentation fault: CI, stop 30). Every cut length, the header's own 16 bytes
     included, is now refused; chunk 1 still reads, and so does the whole chunk put back."""
+    from conftest import first_chunk
     from orbsfm.errors import InputError
     from orbsfm.orb.store import RECORD_BYTES, OrbWriter, open_orb
 
@@ -311,7 +312,7 @@ def test_an_orb_chunk_cut_to_any_length_is_an_input_error_naming_its_frames(tmp_
                  .astype(np.uint8), k)
     w.finish({})
     whole = open_orb(tmp_path / "s.zarr").frames(0, n).descriptors
-    chunk = tmp_path / "s.zarr" / "records" / "c" / "0" / "0" / "0"
+    chunk = first_chunk(tmp_path / "s.zarr", "records")
     full = chunk.read_bytes()
     cuts = [0, 1, 15, 16, 17, len(full) // 4, len(full) // 2, len(full) - 1]
     for cut in cuts:
