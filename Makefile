@@ -13,7 +13,7 @@ export PATH := $(abspath $(BIN)):$(PATH)
 # every job and test process imports torch: let Python keep the bytecode it compiles (below, at test)
 unexport PYTHONDONTWRITEBYTECODE
 
-.PHONY: venv slurm-venv demo all test test-fast lint bench clean
+.PHONY: venv slurm-venv allocator demo all test test-fast lint bench clean
 
 venv: $(STAMP)
 
@@ -23,6 +23,14 @@ $(SLURM_STAMP): requirements-slurm.lock
 	test -x $(SLURM_VENV)/bin/python || $(PYTHON) -m venv $(SLURM_VENV)
 	$(SLURM_VENV)/bin/pip install --quiet --disable-pip-version-check --no-compile -r requirements-slurm.lock
 	touch $(SLURM_STAMP)
+
+# gperftools' tcmalloc, installed where it can be (root with apt-get; envs/tcmalloc.sh): every
+# `orbsfm` command starts itself again under it (orbsfm/cli/allocator.py), and the tests run under
+# it: the same numbers, a training step in 0.93x the time (docs/BENCHMARKS.md, "The allocator").
+allocator:
+	@PYTHONPATH=$(CURDIR) envs/tcmalloc.sh $(PYTHON)
+# the tests' processes start under it (ORBSFM_ALLOCATOR=system: glibc's malloc)
+PRELOAD = LD_PRELOAD="$$($(BIN)/python -m orbsfm.cli.allocator)"
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -40,14 +48,14 @@ DEMO_FIRST ?= models/attention/checkpoint_best.pt models/concat/checkpoint_best.
 # One training seed (config/demo.yaml); `snakemake results/table1.csv` trains the default's three.
 DEMO_CONFIG ?= config/demo.yaml
 
-demo: $(STAMP)
+demo: $(STAMP) allocator
 	$(BIN)/snakemake --cores $(CORES) demo $(if $(DEMO_FIRST),--prioritize $(DEMO_FIRST)) --configfile $(DEMO_CONFIG)
 	@cat results/table1.md
 	@echo; echo "Trajectory figures (top view, every method beside the truth):"
 	@ls results/figures/trajectories/*/*.png | sed 's/^/  /'
 
 # Everything: the three tables, the figures and the HTML report.
-all: $(STAMP)
+all: $(STAMP) allocator
 	$(BIN)/snakemake --cores $(CORES)
 	$(BIN)/snakemake --report results/report.html
 
@@ -62,13 +70,13 @@ all: $(STAMP)
 # process compiles torch's and Snakemake's sources again: 3.4 s against 1.7 s an `import torch`,
 # 6.1 s against 2.0 s a dry run of the tiny DAG (docs/BENCHMARKS.md, "The test suite").
 # The two venvs install side by side, each pip on one core: 88 s against 127 s one after the
-# other (docs/BENCHMARKS.md, "The test suite").
+# other (docs/BENCHMARKS.md, "The test suite"); apt-get's tcmalloc beside them.
 test:
-	$(MAKE) --no-print-directory -j2 $(STAMP) $(SLURM_STAMP)
-	$(BIN)/python -m pytest -q -n 3 --dist loadfile --no-loadscope-reorder
+	$(MAKE) --no-print-directory -j3 $(STAMP) $(SLURM_STAMP) allocator
+	$(PRELOAD) $(BIN)/python -m pytest -q -n 3 --dist loadfile --no-loadscope-reorder
 
-test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not workflow and not learning"
+test-fast: $(STAMP) allocator
+	$(PRELOAD) $(BIN)/python -m pytest -q -m "not workflow and not learning"
 
 lint: $(STAMP)
 	$(BIN)/snakemake --lint

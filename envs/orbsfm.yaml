@@ -6,6 +6,7 @@ channels:
   - nodefaults
 dependencies:
   - python=3.11
+  - gperftools                    # tcmalloc, which `orbsfm` starts itself under (orbsfm/cli/allocator.py)
   - pip
   - pip:
       - torch==2.14.1

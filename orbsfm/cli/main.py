@@ -254,10 +254,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     import signal
 
     args = build_parser().parse_args(argv)
+    from orbsfm.errors import OrbsfmError
+
+    if argv is None:  # run as a program: start again under tcmalloc where it is installed
+        from orbsfm.cli.allocator import restart_under_allocator
+
+        try:
+            restart_under_allocator()
+        except OrbsfmError as e:
+            return _fail(args.command, str(e))
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     if _in_main_thread():
         signal.signal(signal.SIGTERM, _terminated)
-    from orbsfm.errors import OrbsfmError
 
     try:
         return int(importlib.import_module(args.module).run(args) or 0)
