@@ -26,7 +26,8 @@ $(SLURM_STAMP): requirements-slurm.lock
 
 # gperftools' tcmalloc, installed where it can be (root with apt-get; envs/tcmalloc.sh): every
 # `orbsfm` command starts itself again under it (orbsfm/cli/allocator.py), and the tests run under
-# it: the same numbers, a training step in 0.93x the time (docs/BENCHMARKS.md, "The allocator").
+# it: the same numbers, a training step in 0.93x the time (docs/BENCHMARKS.md, "tcmalloc under every
+# command").
 allocator:
 	@PYTHONPATH=$(CURDIR) envs/tcmalloc.sh $(PYTHON)
 # the tests' processes start under it (ORBSFM_ALLOCATOR=system: glibc's malloc)
