@@ -4,9 +4,10 @@ A training step allocates and frees thousands of small tensors; under
 gperftools' tcmalloc instead of glibc's malloc it takes 0.93x the time, with
 bit-identical weights (docs/BENCHMARKS.md, "tcmalloc under every command").
 A process's malloc is fixed when it starts, so the command line, run as a
-program, starts itself again with the library in ``LD_PRELOAD``, as PyTorch's CPU launcher
-(``torch.backends.xeon.run_cpu``) does; the PID stays, so signals and
-Snakemake's job control see one process.
+program, starts itself again with the library in ``LD_PRELOAD``, as PyTorch's
+CPU launcher (``torch.backends.xeon.run_cpu``) does; the PID stays, so signals
+and Snakemake's job control see one process. The restart costs a light command
+(``check-config``) about 0.1 s; a training saves 10-20 s.
 
 ``ORBSFM_ALLOCATOR``: ``tcmalloc`` (the default; used where the library is
 installed, e.g. Debian's ``libtcmalloc-minimal4`` or conda-forge's

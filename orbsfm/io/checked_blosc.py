@@ -5,8 +5,9 @@ how many bytes the buffer holds. A chunk file cut short (a full disk, a killed c
 read past its end: other values, or a segmentation fault (seen with numcodecs 0.16.6 on an
 ORB chunk cut to half; zarr-developers/numcodecs issue 228, open). The header's ``cbytes``
 is the encoded length, so a chunk whose length differs is refused here as a ``ValueError``,
-which the store readers turn into an error that names the store and the frames. A chunk of the right length has every offset
-inside it checked by c-blosc itself against that same ``cbytes``.
+which the store readers turn into an error that names the store and the frames. A chunk of
+the right length has every offset inside it checked by c-blosc itself against that same
+``cbytes``.
 
 Installed by :func:`install` (zarr's documented way to pick a codec's implementation,
 ``codecs.blosc`` in its config); :func:`orbsfm.io.store.open_complete_group` calls it before
