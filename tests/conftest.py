@@ -165,6 +165,45 @@ def good(tiny_trees, tmp_path_factory):
             "static": static}
 
 
+def _pid_alive(lock: Path) -> bool:
+    try:
+        os.kill(int(lock.read_text()), 0)
+    except (OSError, ValueError):  # no such process, or an unreadable lock
+        return False
+    return True
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionstart(session):
+    """Before the first test (on the controller only): remove what earlier sessions left in the
+    temporary root, and say how much room this one has.
+
+    pyproject keeps only a failed session's folders, and pytest frees earlier ones only at a
+    session's end, so a full /tmp would fail the run before its end could free it (CI at 7639b31:
+    the last 16 % of the tests "no space left on the device"; a session here writes about 3 GB).
+    A folder whose ``.lock`` names a live process belongs to a session still running and stays."""
+    import shutil
+
+    if os.environ.get("PYTEST_XDIST_WORKER") or session.config.option.basetemp:
+        return
+    base = session.config._tmp_path_factory.getbasetemp()
+    freed = 0
+    for old in base.parent.glob("pytest-[0-9]*"):
+        if old == base or old.is_symlink() or _pid_alive(old / ".lock"):
+            continue
+        freed += sum(f.stat().st_size for f in old.rglob("*") if f.is_file() and not f.is_symlink())
+        shutil.rmtree(old, ignore_errors=True)
+    free = shutil.disk_usage(base).free
+    line = f"temporary folders in {base}: {free / 2**30:.1f} GiB free"
+    if freed:
+        line += f" after removing {freed / 2**30:.1f} GiB that earlier sessions left"
+    if free < 4 << 30:
+        line += "; WARNING: the suite writes about 3 GB, tests may fail with a full disk"
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None:
+        reporter.write_line(line)
+
+
 def pytest_collection_modifyitems(session, config, items):
     """The files in the order pytest-xdist's loadfile hands them out (with --no-loadscope-reorder,
     as `make test` runs it, on 3 workers): attention's learning run (the longest; its worker
@@ -188,6 +227,8 @@ def pytest_collection_modifyitems(session, config, items):
 class SmallDisk:
     """A small tmpfs of its own (root only): a file system that can be filled up."""
 
+    LARGEST = 1 << 30  # fill() refuses a file system larger than this: never the machine's own disk
+
     def __init__(self, mount: Path) -> None:
         self.mount = mount
         self.filler = mount / "filler"
@@ -198,6 +239,10 @@ class SmallDisk:
 
     def fill(self, leave: int = 0) -> None:
         """Take all but ``leave`` bytes (rounded down to whole pages)."""
+        st = os.statvfs(self.mount)
+        if st.f_blocks * st.f_frsize > self.LARGEST:
+            raise RuntimeError(f"{self.mount} is on a {st.f_blocks * st.f_frsize / 2**30:.1f} GiB file system, "
+                               "not the small tmpfs: refusing to fill it")
         self.filler.unlink(missing_ok=True)
         take = max(0, self.free() - leave)
         with open(self.filler, "wb") as f:
@@ -226,6 +271,9 @@ def mounted(target: Path, *options: str, source: str = "tmpfs", fstype: str | No
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:
         pytest.skip(f"cannot mount here ({' '.join(cmd)}: {res.stderr.strip()})")
+    if target.stat().st_dev == target.parent.stat().st_dev:  # a mount that did not take: still the parent's disk
+        subprocess.run(["umount", "-l", str(target)], capture_output=True)
+        pytest.skip(f"{' '.join(cmd)} succeeded, yet {target} is still on its parent's file system")
     try:
         yield target
     finally:
