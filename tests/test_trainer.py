@@ -11,6 +11,7 @@ import torch
 
 from conftest import make_stores
 from orbsfm.data.snippets import SnippetDataset
+from orbsfm.errors import InvalidValueError
 from orbsfm.orb.params import OrbParams
 from orbsfm.train.checkpoint import load_checkpoint
 from orbsfm.train.options import RunOptions
@@ -115,6 +116,31 @@ def test_flip_mirrors_images_orb_and_the_principal_point(tiny_sets):
                 assert flipped["K"][i, 0, 2] == pytest.approx(SIZE[0] - 1 - plain["K"][i, 0, 2].item())
                 return
     pytest.fail("no sample flipped in 8 iterations")
+
+
+def test_jitter_changes_what_the_networks_see_by_one_factor_a_snippet_and_not_the_losses_frames(tiny_sets):
+    from orbsfm.data.snippets import normalize_rgb
+
+    train, _ = tiny_sets
+    batch = torch.utils.data.default_collate([train[0], train[1]])
+    off = Trainer(_options(flip=False), train, None, "/nonexistent", device="cpu").process_batch(batch, 5)
+    assert torch.equal(off["net_rgb"], normalize_rgb(off["rgb"]))  # p 0: the inputs are the frames
+    bright = {"p": 1.0, "brightness": 0.2, "contrast": 0.0, "saturation": 0.0, "hue": 0.0}
+    t = Trainer(_options(flip=False, jitter=bright), train, None, "/nonexistent", device="cpu")
+    on = t.process_batch(batch, 5)
+    assert torch.equal(on["rgb"], off["rgb"])  # the losses compare the stored frames
+    assert torch.equal(t.process_batch(batch, 5)["net_rgb"], on["net_rgb"])  # a pure function of (seed, iteration)
+    assert not torch.equal(t.process_batch(batch, 6)["net_rgb"], on["net_rgb"])
+    factors = []
+    for i in range(2):
+        seen = on["net_rgb"][i] * 0.225 + 0.45  # undo the normalisation: the jittered frames in [0, 1]
+        lit = (off["rgb"][i] > 0.05) & (off["rgb"][i] < 0.75)  # neither dark nor clipped at 1 by a 1.2x gain
+        ratio = seen[lit] / off["rgb"][i][lit]
+        assert 0.8 <= float(ratio.mean()) <= 1.2 and float(ratio.std()) < 1e-4  # one gain for all 3 frames
+        factors.append(float(ratio.mean()))
+    assert abs(factors[0] - factors[1]) > 1e-3  # each snippet its own draw
+    with pytest.raises(InvalidValueError, match="jitter.p"):
+        _options(jitter={"p": 1.5})
 
 
 def test_overfitting_one_snippet_cuts_the_photometric_loss_by_half(tiny_sets, tmp_path):

@@ -33,6 +33,33 @@ class DensifyOptions:
 
 
 @dataclass(frozen=True)
+class JitterOptions:
+    """Colour jitter of the networks' inputs in training (monodepth2's augmentation): with
+    probability ``p`` a snippet's frames all get one brightness, contrast, saturation and hue
+    change, factors drawn uniformly from [1 - x, 1 + x] (hue: a shift in [-hue, hue] turns),
+    applied in that order. The losses compare the frames as stored. ``p`` 0: off."""
+
+    p: float = 0.0
+    brightness: float = 0.2
+    contrast: float = 0.2
+    saturation: float = 0.2
+    hue: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.p <= 1:
+            raise InvalidValueError(f"jitter.p is a probability in [0, 1], got {self.p!r}")
+        for name in ("brightness", "contrast", "saturation"):
+            if not 0 <= getattr(self, name) < 1:
+                raise InvalidValueError(f"jitter.{name} must be in [0, 1), got {getattr(self, name)!r}")
+        if not 0 <= self.hue <= 0.5:
+            raise InvalidValueError(f"jitter.hue must be in [0, 0.5], got {self.hue!r}")
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> "JitterOptions":
+        return dataclass_from_mapping(cls, values, "jitter option")
+
+
+@dataclass(frozen=True)
 class RunOptions(NetworkOptions):
     """One training run: its networks (:class:`~orbsfm.models.options.NetworkOptions`, the
     fields before ``antisymmetric_ramp``) and the trainer's options. Paper settings: attention
@@ -56,6 +83,7 @@ class RunOptions(NetworkOptions):
     lr_schedule: str = "constant"
     seed: int = 0
     flip: bool = True
+    jitter: JitterOptions = field(default_factory=JitterOptions)
     snippet_length: int = 3
     loss_scales: int = 1
     loss: LossOptions = field(default_factory=LossOptions)
@@ -123,7 +151,8 @@ class RunOptions(NetworkOptions):
         if "auto_mask" in values:  # checkpoints written before the loss options had their own group
             values["loss"] = {**values.get("loss", {}), "auto_mask": values.pop("auto_mask")}
         return dataclass_from_mapping(cls, values, "training option",
-                                      {"weights": LossWeights, "densify": DensifyOptions, "loss": LossOptions})
+                                      {"weights": LossWeights, "densify": DensifyOptions, "loss": LossOptions,
+                                       "jitter": JitterOptions})
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

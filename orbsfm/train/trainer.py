@@ -37,6 +37,7 @@ from orbsfm.train.sampler import IterationBatchSampler
 log = logging.getLogger(__name__)
 
 LOSS_TERMS = ("total", "photometric", "smoothness", "geometry")
+JITTER_STREAM = 2**40  # added to the flips' seed: the jitter's draws are a stream of their own
 
 
 def predict_depths(depth_net: torch.nn.Module, net_rgb: torch.Tensor, scales: int = 1, batches: str = "snippet",
@@ -98,10 +99,10 @@ class Trainer:
 
     # ------------------------------------------------------------------ steps
     def process_batch(self, batch: dict[str, Any], iteration: int | None) -> dict[str, torch.Tensor]:
-        """Move a batch to the device; flip (training) and normalise; densify ORB.
+        """Move a batch to the device; flip and colour-jitter (training) and normalise; densify ORB.
 
         Returns ``rgb`` (B, 3, 3, H, W) in [0, 1] for the losses, ``net_rgb`` the
-        normalised copy the networks see, ``orb`` (B, 3, 33, H, W) or None, ``K``.
+        normalised (and, with ``jitter``, jittered) copy the networks see, ``orb`` (B, 3, 33, H, W) or None, ``K``.
         """
         rgb = batch["rgb"].to(self.device, non_blocking=True)
         b, _, _, h, w = rgb.shape
@@ -120,7 +121,13 @@ class Trainer:
                     if orb is not None:  # flip the finished map, as the released code does
                         orb[i] = orb[i].flip(-1)
             K[flip, 0, 2] = (w if self.opt.flip_cx == "w-cx" else w - 1) - K[flip, 0, 2]
-        return {"rgb": rgb, "net_rgb": normalize_rgb(rgb), "orb": orb, "K": K}
+        seen = rgb
+        if iteration is not None and self.opt.jitter.p > 0:  # the networks see the jittered frames, the losses the stored
+            from orbsfm.train.augment import jitter_snippets
+
+            g = torch.Generator().manual_seed(self.opt.seed * 7919 + iteration + JITTER_STREAM)
+            seen = jitter_snippets(rgb, self.opt.jitter, g)
+        return {"rgb": rgb, "net_rgb": normalize_rgb(seen), "orb": orb, "K": K}
 
     def predict_depths(self, net_rgb: torch.Tensor) -> list[torch.Tensor]:
         """(B, L, 3, H, W) -> depths at the ``loss_scales`` finest decoder scales,

@@ -46,6 +46,16 @@ $defs:
       lr_schedule: {enum: [constant, cosine], description: "after the warm-up: constant, or a cosine decay to 0"}
       seed: {type: integer, minimum: 0}
       flip: {type: boolean}
+      jitter:
+        type: object
+        additionalProperties: false
+        description: "colour jitter of the networks' inputs in training, monodepth2's (the losses compare the stored frames); p 0 = off"
+        properties:
+          p: {type: number, minimum: 0, maximum: 1, description: probability that a snippet is jittered}
+          brightness: {type: number, minimum: 0, exclusiveMaximum: 1}
+          contrast: {type: number, minimum: 0, exclusiveMaximum: 1}
+          saturation: {type: number, minimum: 0, exclusiveMaximum: 1}
+          hue: {type: number, minimum: 0, maximum: 0.5, description: "a shift in [-hue, hue] turns of the colour wheel"}
       weights:
         type: object
         additionalProperties: false
