@@ -16,6 +16,8 @@ truth's, everything else predicted:
 - ``true_rotation``: the true rotations with the predicted translations;
 - ``true_direction``: the true direction of travel at the predicted distances;
 - ``true_distance``: the predicted directions at the true distances;
+- ``true_stops``: the truth's translation on the frames where the truth is (almost) still
+  (moving less than 5 % of the route's fastest frame), the predicted one elsewhere;
 
 so the part whose replacement lowers the ATE most is the part the training has
 not learned. Also per route: the spread of the frame-to-frame distance over the
@@ -81,6 +83,7 @@ def budget(pred: np.ndarray, gt: np.ndarray) -> dict:
         "true_rotation": round(swapped(rel_g[:, :3, :3], t_p), 3),
         "true_direction": round(swapped(rel_p[:, :3, :3], unit_g * d_p[:, None]), 3),
         "true_distance": round(swapped(rel_p[:, :3, :3], unit_p * d_g[:, None] / scale), 3),
+        "true_stops": round(swapped(rel_p[:, :3, :3], np.where(moving[:, None], t_p, t_g / scale)), 3),
         "distance_over_truth_p10_p50_p90": [round(float(v), 2) for v in np.percentile(ratio, [10, 50, 90])],
         "stopped_distance": round(float(d_p[~moving].mean() / d_p[moving].mean()), 3) if (~moving).any() else None,
         "yaw_error_rms_deg": round(float(np.sqrt((yaw_err ** 2).mean())), 3),

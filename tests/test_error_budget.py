@@ -38,7 +38,7 @@ def route() -> list[np.ndarray]:
 def test_the_truth_has_no_error_and_the_swaps_are_exact(error_budget):
     gt = error_budget.compose(route())
     b = error_budget.budget(gt, gt)
-    assert b["ate_ratio"] == b["true_rotation"] == b["true_direction"] == b["true_distance"] == 0
+    assert b["ate_ratio"] == b["true_rotation"] == b["true_direction"] == b["true_distance"] == b["true_stops"] == 0
     assert b["distance_over_truth_p10_p50_p90"] == [1.0, 1.0, 1.0]
     assert b["stopped_distance"] == 0 and b["yaw_error_rms_deg"] == 0 and b["vertical_share"] == 0
 
@@ -53,9 +53,15 @@ def test_each_part_replaced_by_the_truth_removes_exactly_its_error(error_budget)
                             m[:3, 3] * f if m[2, 3] else np.array([0, 0, 0.2])) for m, f in zip(true, factors)]
     b = error_budget.budget(error_budget.compose(noisy_distance), gt)
     assert b["ate_ratio"] > 0.05 and b["true_distance"] < 1e-6
-    assert b["true_rotation"] > 0.05 and b["true_direction"] > 0.05
+    assert b["true_rotation"] > 0.05 and b["true_direction"] > 0.05 and b["true_stops"] > 0.05
     assert b["stopped_distance"] == pytest.approx(0.2 / np.mean(factors[np.r_[0:20, 30:59]]), rel=0.05)
     assert b["yaw_error_rms_deg"] < 1e-9
+    # motion while stopped only (0.2 m a frame): the truth on the still frames undoes it, as the true
+    # distances do, and the true directions (a still frame's is none: zero length); true rotations do not
+    creeping = [m if m[2, 3] else motion(0.0, [0, 0, 0.2]) for m in true]
+    b = error_budget.budget(error_budget.compose(creeping), gt)
+    assert b["ate_ratio"] > 0.05 and b["true_stops"] < 1e-6 and b["true_distance"] < 1e-6
+    assert b["true_direction"] < 1e-6 and b["true_rotation"] > 0.05
     # wrong yaws only: the true rotations undo it
     noisy_yaw = [motion(np.degrees(np.arctan2(m[0, 2], m[2, 2])) * 0.7, m[:3, 3]) for m in true]
     b = error_budget.budget(error_budget.compose(noisy_yaw), gt)
