@@ -143,6 +143,28 @@ def test_jitter_changes_what_the_networks_see_by_one_factor_a_snippet_and_not_th
         _options(jitter={"p": 1.5})
 
 
+def test_still_pairs_differ_by_noise_alone_and_an_antisymmetric_posenet_pays_only_for_the_noise(tiny_sets):
+    from orbsfm.train.augment import still_pairs
+    from orbsfm.train.options import StillOptions
+
+    frames = torch.rand(2, 3, 64, 128, generator=torch.Generator().manual_seed(0)) * 0.8 + 0.1  # never clipped
+    a, b = still_pairs(frames, StillOptions(weight=1.0, noise=2.0, gain=0.0), torch.Generator().manual_seed(1))
+    assert float((a - frames).std()) * 255 == pytest.approx(2.0, rel=0.02)
+    assert float((a - b).std()) * 255 == pytest.approx(2.0 * 2**0.5, rel=0.02)  # independent noise each
+    train, _ = tiny_sets
+    batch = torch.utils.data.default_collate([train[0], train[1]])
+    for noise, zero in ((0.0, True), (2.0, False)):
+        t = Trainer(_options(pose_antisymmetric=True, still={"weight": 1.0, "noise": noise, "gain": 0.0}), train,
+                    None, "/nonexistent", device="cpu")
+        t.pose_net.swap_weight = 1.0
+        inputs = t.process_batch(batch, None)
+        with torch.no_grad():
+            loss = float(t.still_loss(inputs, t.compute_losses(inputs)["pose_scale"]))
+        assert (loss == 0.0) is zero and loss >= 0  # two equal views: no motion, by construction
+    with pytest.raises(InvalidValueError, match="still.noise"):
+        _options(still={"noise": -1})
+
+
 def test_overfitting_one_snippet_cuts_the_photometric_loss_by_half(tiny_sets, tmp_path):
     """The issue asks for half in 200 steps; on the synthetic world 30 already do it
     (benchmarks/bench_train.py runs the full 200: see docs/BENCHMARKS.md)."""

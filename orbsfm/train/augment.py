@@ -1,4 +1,4 @@
-"""Colour jitter of a batch of training snippets (the networks' inputs only).
+"""Colour jitter of a batch of training snippets (the networks' inputs only), and still pairs.
 
 torchvision's functional colour ops do the pixel work; only the draw is ours, from
 a generator seeded by (seed, iteration), so a resumed run jitters as an unbroken one.
@@ -9,7 +9,7 @@ from __future__ import annotations
 import torch
 
 from orbsfm.models.geometry import check_shape
-from orbsfm.train.options import JitterOptions
+from orbsfm.train.options import JitterOptions, StillOptions
 
 
 def jitter_snippets(rgb: torch.Tensor, options: JitterOptions, generator: torch.Generator) -> torch.Tensor:
@@ -39,3 +39,25 @@ def jitter_snippets(rgb: torch.Tensor, options: JitterOptions, generator: torch.
         x = F.adjust_saturation(x, 1 + options.saturation * float(u[2]))
         out[i] = F.adjust_hue(x, options.hue * float(u[3])) if options.hue else x
     return out
+
+
+def still_pairs(frames: torch.Tensor, options: StillOptions, generator: torch.Generator
+                ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Two views of each frame that differ by sensor noise and gain alone (no motion).
+
+    Args:
+        frames: (B, 3, H, W) in [0, 1].
+        options: the noise and gain (:class:`~orbsfm.train.options.StillOptions`).
+        generator: the CPU generator the noise comes from.
+
+    Returns:
+        two (B, 3, H, W) in [0, 1].
+    """
+    check_shape("frames", frames, "(B, 3, H, W)", 4, {1: 3})
+    b = frames.shape[0]
+    views = []
+    for _ in range(2):
+        gain = torch.exp(options.gain * torch.randn(b, 1, 1, 1, generator=generator))
+        noise = options.noise / 255 * torch.randn(frames.shape, generator=generator)
+        views.append((frames * gain.to(frames) + noise.to(frames)).clamp(0, 1))
+    return views[0], views[1]

@@ -60,6 +60,29 @@ class JitterOptions:
 
 
 @dataclass(frozen=True)
+class StillOptions:
+    """Still pairs (this project's, not the paper's): each target frame beside a copy of itself,
+    both under their own sensor noise (Gaussian, ``noise`` 8-bit levels) and gain (``exp`` of a
+    normal of std ``gain``), whose true motion is none. The loss adds ``weight`` x the mean
+    |pose| of these pairs over the mean |pose| of the snippet's real pairs (no gradient through
+    the latter), scaled by the antisymmetric swap weight (0 while the PoseNet is order-blind).
+    ``weight`` 0: off."""
+
+    weight: float = 0.0
+    noise: float = 2.0
+    gain: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name in ("weight", "noise", "gain"):
+            if not getattr(self, name) >= 0:
+                raise InvalidValueError(f"still.{name} must be >= 0, got {getattr(self, name)!r}")
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> "StillOptions":
+        return dataclass_from_mapping(cls, values, "still option")
+
+
+@dataclass(frozen=True)
 class RunOptions(NetworkOptions):
     """One training run: its networks (:class:`~orbsfm.models.options.NetworkOptions`, the
     fields before ``antisymmetric_ramp``) and the trainer's options. Paper settings: attention
@@ -84,6 +107,7 @@ class RunOptions(NetworkOptions):
     seed: int = 0
     flip: bool = True
     jitter: JitterOptions = field(default_factory=JitterOptions)
+    still: StillOptions = field(default_factory=StillOptions)
     snippet_length: int = 3
     loss_scales: int = 1
     loss: LossOptions = field(default_factory=LossOptions)
@@ -152,7 +176,7 @@ class RunOptions(NetworkOptions):
             values["loss"] = {**values.get("loss", {}), "auto_mask": values.pop("auto_mask")}
         return dataclass_from_mapping(cls, values, "training option",
                                       {"weights": LossWeights, "densify": DensifyOptions, "loss": LossOptions,
-                                       "jitter": JitterOptions})
+                                       "jitter": JitterOptions, "still": StillOptions})
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

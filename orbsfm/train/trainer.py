@@ -38,6 +38,7 @@ log = logging.getLogger(__name__)
 
 LOSS_TERMS = ("total", "photometric", "smoothness", "geometry")
 JITTER_STREAM = 2**40  # added to the flips' seed: the jitter's draws are a stream of their own
+STILL_STREAM = 2**41  # and the still pairs' noise another
 
 
 def predict_depths(depth_net: torch.nn.Module, net_rgb: torch.Tensor, scales: int = 1, batches: str = "snippet",
@@ -168,6 +169,7 @@ class Trainer:
 
         depths = self.predict_depths(inputs["net_rgb"])
         poses = self.predict_poses(inputs["net_rgb"], inputs["orb"])
+        pose_scale = torch.stack([p.abs().mean() for p in poses.values()]).mean().detach()
         w, lo = self.opt.weights, self.opt.loss
         rgb = inputs["net_rgb"] if lo.images == "normalised" else inputs["rgb"]
         K, options = inputs["K"], lo.pair_options()
@@ -184,6 +186,7 @@ class Trainer:
                     total[k] = total[k] + losses[k] if k in total else losses[k]
             total["total"] = w.photometric * total["photometric"] + w.smoothness * total["smoothness"] \
                 + w.geometry * total["geometry"]
+            total["pose_scale"] = pose_scale
             return total
         for s, depth in enumerate(depths):
             if s:
@@ -196,7 +199,20 @@ class Trainer:
                                   **options)
             for k, v in losses.items():
                 total[k] = total.get(k, 0) + v / len(depths)
+        total["pose_scale"] = pose_scale
         return total
+
+    def still_loss(self, inputs: dict[str, torch.Tensor], pose_scale: torch.Tensor) -> torch.Tensor:
+        """Mean |pose| of the target frames' still pairs over ``pose_scale``, the real pairs' mean
+        |pose| (:class:`~orbsfm.train.options.StillOptions`): a scalar."""
+        from orbsfm.train.augment import still_pairs
+
+        g = torch.Generator().manual_seed(self.opt.seed * 7919 + self.iteration + STILL_STREAM)
+        a, b = still_pairs(inputs["rgb"][:, 1], self.opt.still, g)
+        orb = inputs["orb"]
+        orb_pair = None if orb is None else torch.cat([orb[:, 1], orb[:, 1]], 1)
+        pose = self.pose_net(torch.cat([normalize_rgb(a), normalize_rgb(b)], 1), orb_pair)
+        return pose.abs().mean() / (pose_scale + 1e-7)
 
     # ------------------------------------------------------------------- loop
     def _loader(self, start: int, stop: int):
@@ -237,6 +253,9 @@ class Trainer:
         self.pose_net.swap_weight = self.opt.swap_weight_at(self.iteration)
         with torch.autocast(self.device.type, enabled=self.scaler.is_enabled()):
             losses = self.compute_losses(inputs)
+            if self.opt.still.weight > 0 and self.pose_net.swap_weight > 0:
+                weight = self.opt.still.weight * self.pose_net.swap_weight
+                losses["total"] = losses["total"] + weight * self.still_loss(inputs, losses["pose_scale"])
         values = {k: float(losses[k].detach()) for k in LOSS_TERMS}
         if not all(math.isfinite(v) for v in values.values()):
             latest = self.out / "checkpoint_latest.pt"

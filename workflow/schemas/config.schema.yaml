@@ -56,6 +56,14 @@ $defs:
           contrast: {type: number, minimum: 0, exclusiveMaximum: 1}
           saturation: {type: number, minimum: 0, exclusiveMaximum: 1}
           hue: {type: number, minimum: 0, maximum: 0.5, description: "a shift in [-hue, hue] turns of the colour wheel"}
+      still:
+        type: object
+        additionalProperties: false
+        description: "still pairs (this project's): each target frame beside a copy of itself under its own noise and gain, whose motion is none; weight 0 = off"
+        properties:
+          weight: {type: number, minimum: 0, description: "times mean |pose| of the still pairs over the real pairs'"}
+          noise: {type: number, minimum: 0, description: "sensor noise std, 8-bit levels"}
+          gain: {type: number, minimum: 0, description: "std of the log gain of each view"}
       weights:
         type: object
         additionalProperties: false
