@@ -163,13 +163,16 @@ class Trainer:
         "upsampled_depth" (released) every scale's depth is upsampled to full size,
         the photometric and geometry terms are summed over scales and the
         smoothness is taken at scale 0 only. ``loss.images`` picks the frames the
-        loss compares: [0, 1] or the networks' normalised ones (released).
+        loss compares: [0, 1] or the networks' normalised ones (released). With
+        ``still`` on, ``pose_scale`` is the real pairs' mean |pose| (no gradient).
         """
         from orbsfm.models.losses import snippet_loss
 
         depths = self.predict_depths(inputs["net_rgb"])
         poses = self.predict_poses(inputs["net_rgb"], inputs["orb"])
-        pose_scale = torch.stack([p.abs().mean() for p in poses.values()]).mean().detach()
+        pose_scale = None  # the real pairs' mean |pose|, for the still pairs' term only
+        if self.opt.still.weight > 0:
+            pose_scale = torch.stack([p.abs().mean() for p in poses.values()]).mean().detach()
         w, lo = self.opt.weights, self.opt.loss
         rgb = inputs["net_rgb"] if lo.images == "normalised" else inputs["rgb"]
         K, options = inputs["K"], lo.pair_options()
@@ -186,7 +189,8 @@ class Trainer:
                     total[k] = total[k] + losses[k] if k in total else losses[k]
             total["total"] = w.photometric * total["photometric"] + w.smoothness * total["smoothness"] \
                 + w.geometry * total["geometry"]
-            total["pose_scale"] = pose_scale
+            if pose_scale is not None:
+                total["pose_scale"] = pose_scale
             return total
         for s, depth in enumerate(depths):
             if s:
@@ -199,7 +203,8 @@ class Trainer:
                                   **options)
             for k, v in losses.items():
                 total[k] = total.get(k, 0) + v / len(depths)
-        total["pose_scale"] = pose_scale
+        if pose_scale is not None:
+            total["pose_scale"] = pose_scale
         return total
 
     def still_loss(self, inputs: dict[str, torch.Tensor], pose_scale: torch.Tensor) -> torch.Tensor:
