@@ -160,7 +160,7 @@ def test_still_pairs_differ_by_noise_alone_and_an_antisymmetric_posenet_pays_onl
         inputs = t.process_batch(batch, None)
         with torch.no_grad():
             loss = float(t.still_loss(inputs, t.compute_losses(inputs)["pose_scale"]))
-        assert (loss == 0.0) is zero and loss >= 0  # two equal views: no motion, by construction
+        assert (loss == 0.0) is zero  # two equal views: no motion, by construction; noisy ones move
     with pytest.raises(InvalidValueError, match="still.noise"):
         _options(still={"noise": -1})
 

@@ -1,7 +1,8 @@
 """Colour jitter of a batch of training snippets (the networks' inputs only), and still pairs.
 
-torchvision's functional colour ops do the pixel work; only the draw is ours, from
-a generator seeded by (seed, iteration), so a resumed run jitters as an unbroken one.
+torchvision's functional colour ops do the jitter's pixel work; the draws, and the still
+pairs' noise and gain, come from a generator the trainer seeds by (seed, iteration), so a
+resumed run augments as an unbroken one.
 """
 
 from __future__ import annotations

@@ -66,7 +66,7 @@ class StillOptions:
     normal of std ``gain``), whose true motion is none. The loss adds ``weight`` x the mean
     |pose| of these pairs over the mean |pose| of the snippet's real pairs (no gradient through
     the latter), scaled by the antisymmetric swap weight (0 while the PoseNet is order-blind).
-    ``weight`` 0: off."""
+    An ORB PoseNet sees the frame's cached ORB on both sides. ``weight`` 0: off."""
 
     weight: float = 0.0
     noise: float = 2.0
