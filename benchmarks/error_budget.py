@@ -18,11 +18,15 @@ truth's, everything else predicted:
 - ``true_distance``: the predicted directions at the true distances;
 - ``true_stops``: the truth's translation on the frames where the truth is (almost) still
   (moving less than 5 % of the route's fastest frame), the predicted one elsewhere;
+- ``flat_distance``: every moving frame at the route's mean predicted distance (the
+  PoseNet's sense of speed taken away), the stops as predicted;
 
 so the part whose replacement lowers the ATE most is the part the training has
 not learned. Also per route: the spread of the frame-to-frame distance over the
 truth's on moving frames (10th, 50th, 90th percentile, at the route's scale),
-the distance predicted while stopped (over the mean moving one), the per-frame
+how much of the true distance a frame the predicted one follows over the moving frames
+(``distance_slope``, the least-squares slope, and ``distance_corr``: near 0, the PoseNet
+does not sense the speed), the distance predicted while stopped (over the mean moving one), the per-frame
 yaw error (RMS, degrees) and the vertical share of the direction of travel
 (mean t_y / mean t_z: below 0 climbs, above 0 sinks; the truth's beside it).
 One JSON line a (PoseNet, seed). ``--train-drives K`` also budgets the first K
@@ -31,7 +35,9 @@ one of generalisation, not of fitting); ``--drives`` replaces the config's
 list of KITTI-raw drives to render and train on (more drives, more variety);
 ``--config`` sets any value of config/config.yaml by its dotted path (for example
 ``synthetic.kitti_raw.frames=100 datasets.kitti_raw.min_speed_mps=0``: longer
-training drives with their stops kept).
+training drives with their stops kept); ``--keep DIR`` renders into DIR and keeps
+it, each route's predicted poses beside it (``DIR/POSENET-SEED/ROUTE.npy``), for a
+look afterwards.
 """
 
 from __future__ import annotations
@@ -55,6 +61,16 @@ def compose(rel: np.ndarray) -> np.ndarray:
     for m in rel:
         out.append(out[-1] @ m)
     return np.stack(out)
+
+
+def speed_sense(d_p: np.ndarray, d_g: np.ndarray) -> dict:
+    """How much of the true distance a frame the predicted one follows, over moving frames:
+    the least-squares slope of predicted on true (1: all of it, 0: none, the PoseNet's
+    sense of speed gone) and their correlation; None where either is constant."""
+    if d_p.std() < 1e-12 or d_g.std() < 1e-12:
+        return {"distance_slope": None, "distance_corr": None}
+    slope = float(np.cov(d_p, d_g)[0, 1] / np.var(d_g, ddof=1))
+    return {"distance_slope": round(slope, 3), "distance_corr": round(float(np.corrcoef(d_p, d_g)[0, 1]), 3)}
 
 
 def budget(pred: np.ndarray, gt: np.ndarray) -> dict:
@@ -84,6 +100,9 @@ def budget(pred: np.ndarray, gt: np.ndarray) -> dict:
         "true_direction": round(swapped(rel_p[:, :3, :3], unit_g * d_p[:, None]), 3),
         "true_distance": round(swapped(rel_p[:, :3, :3], unit_p * d_g[:, None] / scale), 3),
         "true_stops": round(swapped(rel_p[:, :3, :3], np.where(moving[:, None], t_p, t_g / scale)), 3),
+        "flat_distance": round(swapped(rel_p[:, :3, :3],
+                                       np.where(moving[:, None], unit_p * d_p[moving].mean(), t_p)), 3),
+        **speed_sense(d_p[moving] * scale, d_g[moving]),
         "distance_over_truth_p10_p50_p90": [round(float(v), 2) for v in np.percentile(ratio, [10, 50, 90])],
         "stopped_distance": round(float(d_p[~moving].mean() / d_p[moving].mean()), 3) if (~moving).any() else None,
         "yaw_error_rms_deg": round(float(np.sqrt((yaw_err ** 2).mean())), 3),
@@ -118,6 +137,8 @@ def _train_and_budget(job: tuple[dict, object, str]) -> dict:
         pairs = SnippetDataset([prepared], [orb] if opt.uses_orb else None, length=2)
         pred = predict_trajectory(trainer.pose_net, pairs, densify_options=asdict(opt.densify))
         routes[name] = budget(pred, open_prepared(prepared).poses)
+        Path(out).mkdir(parents=True, exist_ok=True)
+        np.save(Path(out) / f"{name}.npy", pred)
     for prepared, orb in list(zip(stores.train, stores.train_orb))[:train_drives]:
         pairs = SnippetDataset([prepared], [orb] if opt.uses_orb else None, length=2)
         pred = predict_trajectory(trainer.pose_net, pairs, densify_options=asdict(opt.densify))
@@ -142,6 +163,8 @@ def main() -> None:
                     help="also budget the first K training drives")
     ap.add_argument("--config", nargs="+", default=[], metavar="DOTTED.KEY=VALUE",
                     help="set a value of config/config.yaml by its dotted path (value parsed as YAML)")
+    ap.add_argument("--keep", type=Path, default=None, metavar="DIR",
+                    help="render and train in DIR and keep it, with each route's predicted poses")
     args = ap.parse_args()
 
     from orbsfm.experiments.learning import ROUTE_SEEDS, build_stores
@@ -161,7 +184,9 @@ def main() -> None:
             raise SystemExit(f"--config {item}: config/config.yaml has no {key}")
         node[leaf] = yaml.safe_load(value)
     over = {k: yaml.safe_load(v) for k, _, v in (item.partition("=") for item in args.set)}
-    tmp = Path(tempfile.mkdtemp(prefix="orbsfm-budget-"))
+    if args.keep is not None:
+        args.keep.mkdir(parents=True, exist_ok=True)
+    tmp = args.keep or Path(tempfile.mkdtemp(prefix="orbsfm-budget-"))
     try:
         stores = build_stores(tmp, config, ROUTE_SEEDS[args.routes], base_dir=REPO)
         jobs = [({**config["training"]["defaults"], **over, "posenet": posenet, "seed": seed,
@@ -171,7 +196,8 @@ def main() -> None:
             for result in pool.imap_unordered(_train_and_budget, jobs):
                 print(json.dumps(result), flush=True)
     finally:
-        shutil.rmtree(tmp)
+        if args.keep is None:
+            shutil.rmtree(tmp)
 
 
 if __name__ == "__main__":

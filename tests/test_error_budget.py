@@ -73,3 +73,25 @@ def test_each_part_replaced_by_the_truth_removes_exactly_its_error(error_budget)
     b = error_budget.budget(error_budget.compose(sinking), gt)
     assert b["true_direction"] < 1e-6 and b["true_distance"] > 0.01
     assert b["vertical_share"] == pytest.approx(0.1, abs=1e-3) and b["vertical_share_gt"] == 0
+
+
+def test_the_sense_of_speed_is_measured_by_slope_and_flat_distance(error_budget):
+    """A route whose speed changes (0.4-1.6 m a frame, a stop): a PoseNet that follows the true
+    distances has slope 1; one that predicts the same distance on every moving frame loses
+    nothing more to ``flat_distance``; one halfway between has slope 0.5 exactly."""
+    speeds = np.r_[np.linspace(0.4, 1.6, 20), np.zeros(10), np.linspace(1.6, 0.4, 29)]
+    yaws = np.where((np.arange(59) >= 35) & (np.arange(59) < 50), 6.0, 0.0)
+    true = [motion(y, [0, 0, s]) for y, s in zip(yaws, speeds)]
+    gt = error_budget.compose(true)
+    b = error_budget.budget(gt, gt)
+    assert b["distance_slope"] == 1 and b["distance_corr"] == 1
+    assert b["flat_distance"] > 0.05  # taking the sense of speed away costs on this route
+    mean = speeds[speeds > 0].mean()
+    flat = [motion(y, [0, 0, mean if s else 0.0]) for y, s in zip(yaws, speeds)]
+    b = error_budget.budget(error_budget.compose(flat), gt)
+    assert b["distance_slope"] is None and b["distance_corr"] is None  # a constant distance follows nothing
+    assert b["flat_distance"] == b["ate_ratio"] > 0.05
+    half = [motion(y, [0, 0, 0.5 * s + 0.5 * mean if s else 0.0]) for y, s in zip(yaws, speeds)]
+    b = error_budget.budget(error_budget.compose(half), gt)
+    assert b["distance_slope"] == pytest.approx(0.5, abs=1e-3) and b["distance_corr"] == 1
+    assert b["true_distance"] < 1e-6 < b["ate_ratio"] < b["flat_distance"]
