@@ -26,7 +26,10 @@ not learned. Also per route: the spread of the frame-to-frame distance over the
 truth's on moving frames (10th, 50th, 90th percentile, at the route's scale),
 how much of the true distance a frame the predicted one follows over the moving frames
 (``distance_slope``, the least-squares slope, and ``distance_corr``: near 0, the PoseNet
-does not sense the speed), the distance predicted while stopped (over the mean moving one), the per-frame
+does not sense the speed), the distance predicted while stopped (over the mean moving one; where the route marks
+its moving objects, also split by still pairs with a vehicle moving in view, its mask
+changing on more than 0.2 % of the frame, and without: ``stopped_distance_traffic`` and
+``stopped_distance_clear``, with their frame counts), the per-frame
 yaw error (RMS, degrees) and the vertical share of the direction of travel
 (mean t_y / mean t_z: below 0 climbs, above 0 sinks; the truth's beside it).
 One JSON line a (PoseNet, seed). ``--train-drives K`` also budgets the first K
@@ -53,6 +56,7 @@ import numpy as np
 import yaml
 
 REPO = Path(__file__).resolve().parents[1]
+TRAFFIC_SHARE = 0.002  # a still pair "with traffic": moving objects' pixels change on more than 0.2 % of the frame
 
 
 def compose(rel: np.ndarray) -> np.ndarray:
@@ -73,8 +77,10 @@ def speed_sense(d_p: np.ndarray, d_g: np.ndarray) -> dict:
     return {"distance_slope": round(slope, 3), "distance_corr": round(float(np.corrcoef(d_p, d_g)[0, 1]), 3)}
 
 
-def budget(pred: np.ndarray, gt: np.ndarray) -> dict:
-    """The error budget of one route (see the module docstring)."""
+def budget(pred: np.ndarray, gt: np.ndarray, dynamic: np.ndarray | None = None) -> dict:
+    """The error budget of one route (see the module docstring); ``dynamic``, the route's
+    (N, H, W) 0/1 mask of moving objects, also splits the still frames' motion by whether
+    a vehicle moves in view."""
     from orbsfm.core.trajectory import ate, constant_velocity, relative_yaw_deg
     from orbsfm.protocol import PAPER_ALIGNMENT
 
@@ -94,6 +100,12 @@ def budget(pred: np.ndarray, gt: np.ndarray) -> dict:
     moving = d_g > 0.05 * d_g.max()
     ratio = d_p[moving] * scale / d_g[moving]
     yaw_err = relative_yaw_deg(pred) - relative_yaw_deg(gt)
+    still_split = {}
+    if dynamic is not None:
+        changed = np.abs(np.diff(np.asarray(dynamic, dtype=np.float32), axis=0)).reshape(len(d_g), -1).mean(1)
+        for key, sel in (("traffic", ~moving & (changed > TRAFFIC_SHARE)), ("clear", ~moving & (changed <= TRAFFIC_SHARE))):
+            still_split[f"stopped_distance_{key}"] = round(float(d_p[sel].mean() / d_p[moving].mean()), 3) if sel.any() else None
+            still_split[f"stopped_frames_{key}"] = int(sel.sum())
     return {
         "ate_ratio": round(ate(pred, gt, PAPER_ALIGNMENT) / guess, 3),
         "true_rotation": round(swapped(rel_g[:, :3, :3], t_p), 3),
@@ -108,6 +120,7 @@ def budget(pred: np.ndarray, gt: np.ndarray) -> dict:
         "yaw_error_rms_deg": round(float(np.sqrt((yaw_err ** 2).mean())), 3),
         "vertical_share": round(float(t_p[:, 1].mean() / t_p[:, 2].mean()), 3),
         "vertical_share_gt": round(float(t_g[:, 1].mean() / t_g[:, 2].mean()), 3),
+        **still_split,
     }
 
 
@@ -136,7 +149,8 @@ def _train_and_budget(job: tuple[dict, object, str]) -> dict:
     for name, prepared, orb in stores.routes:
         pairs = SnippetDataset([prepared], [orb] if opt.uses_orb else None, length=2)
         pred = predict_trajectory(trainer.pose_net, pairs, densify_options=asdict(opt.densify))
-        routes[name] = budget(pred, open_prepared(prepared).poses)
+        store = open_prepared(prepared)
+        routes[name] = budget(pred, store.poses, None if store.dynamic is None else store.dynamic[:])
         Path(out).mkdir(parents=True, exist_ok=True)
         np.save(Path(out) / f"{name}.npy", pred)
     for prepared, orb in list(zip(stores.train, stores.train_orb))[:train_drives]:

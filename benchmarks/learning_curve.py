@@ -1,7 +1,7 @@
 """Learning curve of one PoseNet under the synthetic default: unseen-route scores every few iterations.
 
     .venv/bin/python benchmarks/learning_curve.py [--posenet baseline] [--steps 400] [--every 50]
-        [--threads 1] [--set key=value ...]
+        [--threads 1] [--set key=value ...] [--effects JSON]
 
 Renders the default's training drives and three odometry routes with seeds the
 config does not use (orbsfm.experiments.learning, the same code as the learning test)
@@ -10,7 +10,9 @@ training defaults (``--set`` overrides one, e.g. ``--set lr=3e-4`` or
 ``--set pose_mirror=false``). Every ``--every`` iterations it prints one JSON
 line: iteration, training seconds, and per route the ATE (7-DoF) beside the
 constant-velocity guess, the predicted and true total turn, and the predicted
-direction of travel (z = straight ahead).
+direction of travel (z = straight ahead). ``--effects`` renders the drives and
+routes with these ``synthetic.effects`` (orbsfm/synth/effects.py), as
+``seed_spread.py --effects`` does.
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a training default (value parsed as YAML)")
+    ap.add_argument("--effects", default=None, metavar="JSON",
+                    help="synthetic.effects for the rendered drives and routes (orbsfm/synth/effects.py)")
     args = ap.parse_args()
 
     import torch
@@ -43,6 +47,8 @@ def main() -> None:
 
     torch.set_num_threads(args.threads)
     config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    if args.effects is not None:
+        config["synthetic"]["effects"] = json.loads(args.effects)
     values = {**config["training"]["defaults"], "posenet": args.posenet, "checkpoint_every": 10**9}
     for item in args.set:
         key, _, value = item.partition("=")

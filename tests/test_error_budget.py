@@ -95,3 +95,20 @@ def test_the_sense_of_speed_is_measured_by_slope_and_flat_distance(error_budget)
     b = error_budget.budget(error_budget.compose(half), gt)
     assert b["distance_slope"] == pytest.approx(0.5, abs=1e-3) and b["distance_corr"] == 1
     assert b["true_distance"] < 1e-6 < b["ate_ratio"] < b["flat_distance"]
+
+
+def test_the_motion_while_stopped_is_split_by_a_vehicle_moving_in_view(error_budget):
+    """The stop of :func:`route` (motions 20-29): a vehicle crosses the view during motions 20-24
+    (its mask moves a pixel a frame), then the view is still. A prediction that creeps 0.2 m a
+    frame only while the vehicle moves is charged to the traffic pairs alone."""
+    true = route()
+    dynamic = np.zeros((60, 8, 16), dtype=np.uint8)
+    for frame in range(60):
+        x = min(max(frame - 20, 0), 5)  # moves over frames 20-25, parked before and after
+        dynamic[frame, 2:6, x:x + 4] = 1
+    creeping = [motion(0.0, [0, 0, 0.2]) if 20 <= i < 25 else m for i, m in enumerate(true)]
+    b = error_budget.budget(error_budget.compose(creeping), error_budget.compose(true), dynamic)
+    assert b["stopped_frames_traffic"] == 5 and b["stopped_frames_clear"] == 5
+    assert b["stopped_distance_traffic"] == pytest.approx(0.2) and b["stopped_distance_clear"] == 0
+    assert b["stopped_distance"] == pytest.approx(0.1)
+    assert "stopped_distance_traffic" not in error_budget.budget(error_budget.compose(true), error_budget.compose(true))
