@@ -161,6 +161,29 @@ def test_losses_near_zero_at_gt_and_rise_with_perturbation(scene):
             assert all(a < b for a, b in zip(vals, vals[1:])), (k, vals)
 
 
+@torch.no_grad()
+def test_still_share_keeps_a_still_cameras_static_pixels_and_leaves_a_moving_pair_alone(scene):
+    """A still camera (the target against itself) and a creeping pose: the auto-mask keeps no
+    pixel (the unwarped error is 0), so the loss is an empty mean and says nothing; with
+    ``still_share`` every in-image pixel counts, exactly as without the auto-mask, and the loss
+    grows with the creep. A real moving pair (frames 1 and 0 at the true pose) keeps most of
+    its pixels, and ``still_share`` leaves its loss bit for bit as it was."""
+    tgt, d, K = scene["img"][1], scene["d"][1], scene["Kt"]
+    creep = scene["pose"][(1, 0)] * 0.3
+    plain = L.pair_loss(tgt, tgt, d, d, creep, K)
+    assert plain[0].item() == 0 and plain[1].item() == 0
+    still = L.pair_loss(tgt, tgt, d, d, creep, K, still_share=0.5)
+    assert [x.item() for x in still] == [x.item() for x in L.pair_loss(tgt, tgt, d, d, creep, K, auto_mask=False)]
+    losses = [L.pair_loss(tgt, tgt, d, d, scene["pose"][(1, 0)] * f, K, still_share=0.5)[0].item() for f in (0, 0.3, 1)]
+    assert losses[0] < 1e-4 < losses[1] < losses[2]  # the identity warp: float rounding only
+    gt, ref = scene["pose"][(1, 0)], scene["img"][0]
+    warped, valid, _, _ = G.inverse_warp_depth(ref, d, scene["d"][0], gt, K, "border")
+    kept = (valid & L.auto_mask(L.l1_error(tgt, warped), L.l1_error(tgt, ref))).sum() / valid.sum()
+    assert kept > 0.5
+    assert ([x.item() for x in L.pair_loss(tgt, ref, d, scene["d"][0], gt, K, still_share=0.5)]
+            == [x.item() for x in L.pair_loss(tgt, ref, d, scene["d"][0], gt, K)])
+
+
 def test_geometry_consistency_values():
     a = torch.full((1, 1, 2, 2), 3.0)
     assert torch.equal(L.geometry_consistency(a, a), torch.zeros_like(a))

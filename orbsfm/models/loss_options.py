@@ -37,6 +37,11 @@ class LossOptions:
         self_mask: weight the photometric error by 1 - depth difference.
         auto_mask: drop pixels the warp does not improve (warped error not below
             the error against the unwarped reference).
+        still_share: with ``auto_mask``, a sample whose auto-mask keeps less than this
+            share of its in-image pixels is taken for a still camera and keeps them all
+            (0: off). On a still pair the auto-mask drops every static pixel, which the
+            warp cannot improve, and leaves what moves in view: the loss then teaches the
+            PoseNet to follow a crossing vehicle (this project's option; the effects world).
         identity_clamp: clamp the unwarped error to [0, 1] as the warped one is
             (released: only the warped one; a no-op on ``unit`` images).
         grid: ``aligned`` (pixel centres at integers, ``align_corners=True``)
@@ -67,6 +72,7 @@ class LossOptions:
     ssim: bool = True
     self_mask: bool = True
     auto_mask: bool = True
+    still_share: float = 0.0
     identity_clamp: bool = True
     grid: str = "aligned"
     in_image: str = "tolerant"
@@ -82,6 +88,8 @@ class LossOptions:
                               ("scale_mode", SCALE_MODES)):
             if getattr(self, name) not in allowed:
                 raise InvalidValueError(f"loss option {name} must be one of {allowed}, got {getattr(self, name)!r}")
+        if not 0.0 <= float(self.still_share) < 1.0:
+            raise InvalidValueError(f"loss option still_share must be in [0, 1), got {self.still_share!r}")
         if not isinstance(self.min_mask_entries, int) or self.min_mask_entries < 0:
             raise InvalidValueError(f"loss option min_mask_entries must be an integer >= 0, got {self.min_mask_entries!r}")
 

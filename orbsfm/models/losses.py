@@ -193,6 +193,7 @@ def pair_loss(
     *,
     ssim: bool = True,
     auto_mask: bool = True,
+    still_share: float = 0.0,
     self_mask: bool = True,
     identity_clamp: bool = True,
     grid: str = "aligned",
@@ -209,7 +210,9 @@ def pair_loss(
 
     * mask = in the image (``in_image``), and with ``auto_mask`` also
       ``l1_error(tgt, warped) < l1_error(tgt, ref)`` (L1 only, as SC-SfMLearner;
-      the second clamped only with ``identity_clamp``);
+      the second clamped only with ``identity_clamp``); with ``still_share`` > 0 a
+      sample whose auto-mask keeps less than that share of its in-image pixels keeps
+      them all (a still camera: its static pixels are what says "no motion");
     * photo = photometric_error(tgt, warped), times ``1 - diff_depth`` with ``self_mask``;
     * both returned as their mean over the mask (:func:`mean_on_mask`, with
       ``min_mask_entries``; the photometric mask counted over the colour channels).
@@ -235,7 +238,11 @@ def pair_loss(
     diff_depth = geometry_consistency(z, sampled)
     mask = valid
     if auto_mask:
-        mask = mask & _auto_mask(l1_error(tgt_img, warped), l1_error(tgt_img, ref_img, identity_clamp))
+        improved = _auto_mask(l1_error(tgt_img, warped), l1_error(tgt_img, ref_img, identity_clamp))
+        if still_share > 0:
+            kept = (valid & improved).flatten(1).sum(1) / valid.flatten(1).sum(1).clamp_min(1)
+            improved = improved | (kept < still_share).view(-1, 1, 1, 1)
+        mask = mask & improved
     photo = photometric_error(tgt_img, warped, ssim)
     if self_mask:
         photo = photo * self_discovered_mask(diff_depth)
