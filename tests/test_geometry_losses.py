@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -344,3 +345,16 @@ def test_shape_errors_name_expected_shape():
     with pytest.raises(ValueError, match=r"\(B, 2, 6\)"):
         L.snippet_loss(torch.ones(1, 3, 3, 4, 4), torch.ones(1, 3, 1, 4, 4), torch.zeros(1, 6), K,
                        poses_inv=torch.zeros(1, 2, 6))
+
+
+def test_still_share_applies_from_its_iteration():
+    from orbsfm.errors import InvalidValueError
+    from orbsfm.models.loss_options import LossOptions
+
+    lo = LossOptions(still_share=0.4, still_share_from=300)
+    assert lo.pair_options(299)["still_share"] == 0 and lo.pair_options(300)["still_share"] == 0.4
+    assert lo.pair_options()["still_share"] == 0.4 and "still_share_from" not in lo.pair_options()
+    # every key pair_options gives is one of pair_loss's keywords:
+    assert set(lo.pair_options()) <= set(inspect.signature(L.pair_loss).parameters)
+    with pytest.raises(InvalidValueError, match="still_share_from"):
+        LossOptions(still_share_from=-1)

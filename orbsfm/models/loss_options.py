@@ -42,6 +42,9 @@ class LossOptions:
             (0: off). On a still pair the auto-mask drops every static pixel, which the
             warp cannot improve, and leaves what moves in view: the loss then teaches the
             PoseNet to follow a crossing vehicle (this project's option; the effects world).
+        still_share_from: the training iteration from which ``still_share`` applies (before
+            it, the auto-mask alone: early on the warp is poor and many moving pairs keep
+            few pixels too).
         identity_clamp: clamp the unwarped error to [0, 1] as the warped one is
             (released: only the warped one; a no-op on ``unit`` images).
         grid: ``aligned`` (pixel centres at integers, ``align_corners=True``)
@@ -73,6 +76,7 @@ class LossOptions:
     self_mask: bool = True
     auto_mask: bool = True
     still_share: float = 0.0
+    still_share_from: int = 0
     identity_clamp: bool = True
     grid: str = "aligned"
     in_image: str = "tolerant"
@@ -90,6 +94,8 @@ class LossOptions:
                 raise InvalidValueError(f"loss option {name} must be one of {allowed}, got {getattr(self, name)!r}")
         if not 0.0 <= float(self.still_share) < 1.0:
             raise InvalidValueError(f"loss option still_share must be in [0, 1), got {self.still_share!r}")
+        if not isinstance(self.still_share_from, int) or self.still_share_from < 0:
+            raise InvalidValueError(f"loss option still_share_from must be an integer >= 0, got {self.still_share_from!r}")
         if not isinstance(self.min_mask_entries, int) or self.min_mask_entries < 0:
             raise InvalidValueError(f"loss option min_mask_entries must be an integer >= 0, got {self.min_mask_entries!r}")
 
@@ -100,10 +106,13 @@ class LossOptions:
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
-    def pair_options(self) -> dict[str, Any]:
-        """The keywords of :func:`orbsfm.models.losses.pair_loss` (everything but ``images`` and ``scale_mode``)."""
+    def pair_options(self, iteration: int | None = None) -> dict[str, Any]:
+        """The keywords of :func:`orbsfm.models.losses.pair_loss` (everything but ``images``,
+        ``scale_mode`` and ``still_share_from``) at training ``iteration`` (None: any, as set)."""
         out = self.to_dict()
-        del out["images"], out["scale_mode"]
+        del out["images"], out["scale_mode"], out["still_share_from"]
+        if iteration is not None and iteration < self.still_share_from:
+            out["still_share"] = 0.0
         return out
 
 

@@ -175,7 +175,7 @@ class Trainer:
             pose_scale = torch.stack([p.abs().mean() for p in poses.values()]).mean().detach()
         w, lo = self.opt.weights, self.opt.loss
         rgb = inputs["net_rgb"] if lo.images == "normalised" else inputs["rgb"]
-        K, options = inputs["K"], lo.pair_options()
+        K, options = inputs["K"], lo.pair_options(self.iteration)
         total: dict[str, torch.Tensor] = {}
         if lo.scale_mode == "upsampled_depth":
             b, l, _, h, wd = rgb.shape

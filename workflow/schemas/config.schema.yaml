@@ -15,6 +15,7 @@ $defs:
       self_mask: {type: boolean, description: "weight the photometric error by 1 - depth difference"}
       auto_mask: {type: boolean, description: "ignore pixels the warp does not improve (monodepth2's auto-mask); off lets still frames teach 'no motion'"}
       still_share: {type: number, minimum: 0, exclusiveMaximum: 1, description: "with auto_mask, a sample whose auto-mask keeps less than this share of its pixels is taken for a still camera and keeps them all (0: off)"}
+      still_share_from: {type: integer, minimum: 0, description: "the training iteration from which still_share applies"}
       identity_clamp: {type: boolean, description: "clamp the unwarped error to [0, 1] as the warped one (released: not)"}
       grid: {enum: [aligned, half_pixel], description: "sampling grid: consistent, or normalised for align_corners=True and sampled with False (released)"}
       in_image: {enum: [tolerant, strict], description: "in-image test: 1e-3 px tolerance and z > 1e-3, or exact with z clamped (released)"}
