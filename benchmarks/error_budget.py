@@ -31,7 +31,8 @@ its moving objects, also split by still pairs with a vehicle moving in view, its
 changing on more than 0.2 % of the frame, and without: ``stopped_distance_traffic`` and
 ``stopped_distance_clear``, with their frame counts), the per-frame
 yaw error (RMS, degrees) and the vertical share of the direction of travel
-(mean t_y / mean t_z: below 0 climbs, above 0 sinks; the truth's beside it).
+(mean t_y / mean t_z: below 0 climbs, above 0 sinks; the truth's beside it), and its
+lateral share (mean t_x / mean t_z: a PoseNet that travels sideways through a turn).
 One JSON line a (PoseNet, seed). ``--train-drives K`` also budgets the first K
 training drives (seen in training: a gap between them and the unseen routes is
 one of generalisation, not of fitting); ``--drives`` replaces the config's
@@ -120,6 +121,8 @@ def budget(pred: np.ndarray, gt: np.ndarray, dynamic: np.ndarray | None = None) 
         "yaw_error_rms_deg": round(float(np.sqrt((yaw_err ** 2).mean())), 3),
         "vertical_share": round(float(t_p[:, 1].mean() / t_p[:, 2].mean()), 3),
         "vertical_share_gt": round(float(t_g[:, 1].mean() / t_g[:, 2].mean()), 3),
+        "lateral_share": round(float(t_p[:, 0].mean() / t_p[:, 2].mean()), 3),
+        "lateral_share_gt": round(float(t_g[:, 0].mean() / t_g[:, 2].mean()), 3),
         **still_split,
     }
 

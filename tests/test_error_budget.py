@@ -73,6 +73,12 @@ def test_each_part_replaced_by_the_truth_removes_exactly_its_error(error_budget)
     b = error_budget.budget(error_budget.compose(sinking), gt)
     assert b["true_direction"] < 1e-6 and b["true_distance"] > 0.01
     assert b["vertical_share"] == pytest.approx(0.1, abs=1e-3) and b["vertical_share_gt"] == 0
+    # sideways (30 % of the travel to the right, +x): the lateral share says so, the vertical one does not
+    sideways = [motion(np.degrees(np.arctan2(m[0, 2], m[2, 2])),
+                       np.array([0.3, 0, 1.0]) / np.hypot(0.3, 1.0) * m[2, 3]) for m in true]
+    b = error_budget.budget(error_budget.compose(sideways), gt)
+    assert b["lateral_share"] == pytest.approx(0.3, abs=1e-3) and b["lateral_share_gt"] == 0
+    assert b["vertical_share"] == 0 and b["true_direction"] < 1e-6
 
 
 def test_the_sense_of_speed_is_measured_by_slope_and_flat_distance(error_budget):
