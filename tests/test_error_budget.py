@@ -118,3 +118,18 @@ def test_the_motion_while_stopped_is_split_by_a_vehicle_moving_in_view(error_bud
     assert b["stopped_distance_traffic"] == pytest.approx(0.2) and b["stopped_distance_clear"] == 0
     assert b["stopped_distance"] == pytest.approx(0.1)
     assert "stopped_distance_traffic" not in error_budget.budget(error_budget.compose(true), error_budget.compose(true))
+
+
+def test_kept_runs_bins_the_distance_by_the_true_ones_size(error_budget):
+    """benchmarks/kept_runs.py's distance_by_speed: a route at 0.1, 0.3 and 0.5 m a frame; a
+    prediction that adds 0.1 m to every frame is, at the route's scale (0.9 / 1.2 of it), 1.5x
+    the slow frames, exactly right on the middle ones and 0.9x the fast ones."""
+    spec = importlib.util.spec_from_file_location("kept_runs", REPO / "benchmarks" / "kept_runs.py")
+    kept_runs = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(kept_runs)
+    speeds = np.repeat([0.1, 0.3, 0.5], 10)
+    gt = error_budget.compose([motion(0.0, [0, 0, s]) for s in speeds])
+    pred = error_budget.compose([motion(0.0, [0, 0, s + 0.1]) for s in speeds])
+    assert kept_runs.distance_by_speed([(gt, gt)]) == {"0.02-0.2": 1.0, "0.2-0.36": 1.0, "0.36-1.0": 1.0}
+    assert kept_runs.distance_by_speed([(pred, gt)]) == {"0.02-0.2": 1.5, "0.2-0.36": 1.0, "0.36-1.0": 0.9}
+
