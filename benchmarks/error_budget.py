@@ -104,8 +104,10 @@ def budget(pred: np.ndarray, gt: np.ndarray, dynamic: np.ndarray | None = None) 
     still_split = {}
     if dynamic is not None:
         changed = np.abs(np.diff(np.asarray(dynamic, dtype=np.float32), axis=0)).reshape(len(d_g), -1).mean(1)
-        for key, sel in (("traffic", ~moving & (changed > TRAFFIC_SHARE)), ("clear", ~moving & (changed <= TRAFFIC_SHARE))):
-            still_split[f"stopped_distance_{key}"] = round(float(d_p[sel].mean() / d_p[moving].mean()), 3) if sel.any() else None
+        traffic = changed > TRAFFIC_SHARE
+        for key, sel in (("traffic", ~moving & traffic), ("clear", ~moving & ~traffic)):
+            share = d_p[sel].mean() / d_p[moving].mean() if sel.any() else None
+            still_split[f"stopped_distance_{key}"] = None if share is None else round(float(share), 3)
             still_split[f"stopped_frames_{key}"] = int(sel.sum())
     return {
         "ate_ratio": round(ate(pred, gt, PAPER_ALIGNMENT) / guess, 3),

@@ -95,7 +95,8 @@ class LossOptions:
         if not 0.0 <= float(self.still_share) < 1.0:
             raise InvalidValueError(f"loss option still_share must be in [0, 1), got {self.still_share!r}")
         if not isinstance(self.still_share_from, int) or self.still_share_from < 0:
-            raise InvalidValueError(f"loss option still_share_from must be an integer >= 0, got {self.still_share_from!r}")
+            raise InvalidValueError(
+                f"loss option still_share_from must be an integer >= 0, got {self.still_share_from!r}")
         if not isinstance(self.min_mask_entries, int) or self.min_mask_entries < 0:
             raise InvalidValueError(f"loss option min_mask_entries must be an integer >= 0, got {self.min_mask_entries!r}")
 
