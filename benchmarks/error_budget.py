@@ -32,7 +32,11 @@ changing on more than 0.2 % of the frame, and without: ``stopped_distance_traffi
 ``stopped_distance_clear``, with their frame counts), the per-frame
 yaw error (RMS, degrees) and the vertical share of the direction of travel
 (mean t_y / mean t_z: below 0 climbs, above 0 sinks; the truth's beside it), and its
-lateral share (mean t_x / mean t_z: a PoseNet that travels sideways through a turn).
+lateral share (mean t_x / mean t_z: a PoseNet that travels sideways through a turn), and how
+much of each true frame-to-frame rotation and of the sideways and vertical parts of the true
+direction of travel the prediction follows on moving frames (``pitch_slope``, ``yaw_slope``,
+``roll_slope``, ``lateral_slope``, ``vertical_slope``: least-squares slopes, 1 all of it,
+None where the truth has none, as a flat world's pitch and roll).
 One JSON line a (PoseNet, seed). ``--train-drives K`` also budgets the first K
 training drives (seen in training: a gap between them and the unseen routes is
 one of generalisation, not of fitting); ``--drives`` replaces the config's
@@ -68,14 +72,45 @@ def compose(rel: np.ndarray) -> np.ndarray:
     return np.stack(out)
 
 
+def follows(pred: np.ndarray, true: np.ndarray) -> float | None:
+    """The least-squares slope of ``pred`` on ``true`` (1: follows all of it, 0: none); None
+    where the truth does not vary (1e-9 of its unit: a plain world's pitch)."""
+    if true.std() < 1e-9:
+        return None
+    return round(float(np.cov(pred, true)[0, 1] / np.var(true, ddof=1)), 3)
+
+
 def speed_sense(d_p: np.ndarray, d_g: np.ndarray) -> dict:
     """How much of the true distance a frame the predicted one follows, over moving frames:
     the least-squares slope of predicted on true (1: all of it, 0: none, the PoseNet's
     sense of speed gone) and their correlation; None where either is constant."""
     if d_p.std() < 1e-12 or d_g.std() < 1e-12:
         return {"distance_slope": None, "distance_corr": None}
-    slope = float(np.cov(d_p, d_g)[0, 1] / np.var(d_g, ddof=1))
-    return {"distance_slope": round(slope, 3), "distance_corr": round(float(np.corrcoef(d_p, d_g)[0, 1]), 3)}
+    return {"distance_slope": follows(d_p, d_g), "distance_corr": round(float(np.corrcoef(d_p, d_g)[0, 1]), 3)}
+
+
+def rotation_vectors(R: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotations -> (N, 3) axis times angle (radians), about the camera's x (pitch),
+    y (yaw) and z (roll) axes; exact below 180 degrees."""
+    skew = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1) / 2
+    sin = np.linalg.norm(skew, axis=1)
+    angle = np.arctan2(sin, (np.trace(R, axis1=1, axis2=2) - 1) / 2)
+    return skew * np.where(sin > 1e-12, angle / np.maximum(sin, 1e-12), 1.0)[:, None]
+
+
+def motion_sense(rel_p: np.ndarray, rel_g: np.ndarray, moving: np.ndarray) -> dict:
+    """How much of each true frame-to-frame rotation (pitch, yaw, roll) and of the true
+    direction of travel's sideways and vertical parts the prediction follows, over moving
+    frames (:func:`follows`: 1 all, 0 none, above 1 too much). A PoseNet that confuses a
+    rotation with a translation across the view shows a direction slope far from 1 with its
+    rotation's close to it, or the other way round."""
+    w_p, w_g = rotation_vectors(rel_p[moving, :3, :3]), rotation_vectors(rel_g[moving, :3, :3])
+    t_p, t_g = rel_p[moving, :3, 3], rel_g[moving, :3, 3]
+    u_p = t_p / np.maximum(np.linalg.norm(t_p, axis=1), 1e-12)[:, None]
+    u_g = t_g / np.maximum(np.linalg.norm(t_g, axis=1), 1e-12)[:, None]
+    return {"pitch_slope": follows(w_p[:, 0], w_g[:, 0]), "yaw_slope": follows(w_p[:, 1], w_g[:, 1]),
+            "roll_slope": follows(w_p[:, 2], w_g[:, 2]), "lateral_slope": follows(u_p[:, 0], u_g[:, 0]),
+            "vertical_slope": follows(u_p[:, 1], u_g[:, 1])}
 
 
 def budget(pred: np.ndarray, gt: np.ndarray, dynamic: np.ndarray | None = None) -> dict:
@@ -125,6 +160,7 @@ def budget(pred: np.ndarray, gt: np.ndarray, dynamic: np.ndarray | None = None) 
         "vertical_share_gt": round(float(t_g[:, 1].mean() / t_g[:, 2].mean()), 3),
         "lateral_share": round(float(t_p[:, 0].mean() / t_p[:, 2].mean()), 3),
         "lateral_share_gt": round(float(t_g[:, 0].mean() / t_g[:, 2].mean()), 3),
+        **motion_sense(rel_p, rel_g, moving),
         **still_split,
     }
 

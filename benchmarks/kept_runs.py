@@ -15,6 +15,10 @@ For each kept run (``DIR/POSENET-SEED``) it prints one JSON line:
   padding: a 0.23-degree pitch at 128x64), which a PoseNet that separates rotation from
   translation reads as rotation.
 
+- ``motion_sense``: per route, error_budget.py's slopes of the predicted pitch, yaw and roll
+  a frame and of the sideways and vertical parts of the direction of travel on the truth's
+  (:func:`error_budget.motion_sense`), for runs kept before those columns were added.
+
 The three bins are this project's synthetic world's; nothing here is a test.
 """
 
@@ -110,6 +114,7 @@ def main() -> None:
     args = ap.parse_args()
 
     import torch
+    from error_budget import motion_sense  # run as a script, benchmarks/ is on the path
 
     from orbsfm.io.store import open_prepared
 
@@ -118,7 +123,13 @@ def main() -> None:
         for run in sorted(p for p in root.iterdir() if p.is_dir() and (p / "checkpoint_latest.pt").exists()):
             pairs = [(np.load(f), open_prepared(root / "prepared" / f"route_{f.stem[4:]}.zarr").poses)
                      for f in sorted(run.glob("seed*.npy"))]
+            sense = {}
+            for f, (pred, gt) in zip(sorted(run.glob("seed*.npy")), pairs):
+                rel_p, rel_g = np.linalg.inv(pred[:-1]) @ pred[1:], np.linalg.inv(gt[:-1]) @ gt[1:]
+                d_g = np.linalg.norm(rel_g[:, :3, 3], axis=1)
+                sense[f.stem[4:]] = motion_sense(rel_p, rel_g, d_g > 0.05 * d_g.max())  # error_budget's moving frames
             print(json.dumps({"dir": str(root), "run": run.name, "distance_by_speed": distance_by_speed(pairs),
+                              "motion_sense": sense,
                               "still_probe": still_probe(run / "checkpoint_latest.pt",
                                                          root / "prepared" / f"route_{args.route}.zarr")}),
                   flush=True)

@@ -133,3 +133,57 @@ def test_kept_runs_bins_the_distance_by_the_true_ones_size(error_budget):
     assert kept_runs.distance_by_speed([(gt, gt)]) == {"0.02-0.2": 1.0, "0.2-0.36": 1.0, "0.36-1.0": 1.0}
     assert kept_runs.distance_by_speed([(pred, gt)]) == {"0.02-0.2": 1.5, "0.2-0.36": 1.0, "0.36-1.0": 0.9}
 
+
+
+def rotation(pitch_deg: float, yaw_deg: float, roll_deg: float) -> np.ndarray:
+    """Rz(roll) Ry(yaw) Rx(pitch), camera axes (x right, y down, z forward)."""
+    p, y, r = np.radians([pitch_deg, yaw_deg, roll_deg])
+    Rx = np.array([[1, 0, 0], [0, np.cos(p), -np.sin(p)], [0, np.sin(p), np.cos(p)]])
+    Ry = np.array([[np.cos(y), 0, np.sin(y)], [0, 1, 0], [-np.sin(y), 0, np.cos(y)]])
+    Rz = np.array([[np.cos(r), -np.sin(r), 0], [np.sin(r), np.cos(r), 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def test_rotation_vectors_are_exact_about_each_axis(error_budget):
+    """A rotation about one camera axis by a known angle comes back as that axis times the angle,
+    to 1e-12, up to 170 degrees; the identity as zero."""
+    for axis, column in (((1, 0, 0), 0), ((0, 1, 0), 1), ((0, 0, 1), 2)):
+        for deg in (0.05, 3.0, 45.0, 170.0):
+            angles = np.zeros(3)
+            angles[column] = deg
+            w = error_budget.rotation_vectors(rotation(*angles)[None])[0]
+            assert w == pytest.approx(np.radians(deg) * np.asarray(axis, dtype=float), abs=1e-12)
+    assert np.abs(error_budget.rotation_vectors(np.eye(3)[None])).max() == 0
+
+
+def test_each_rotation_and_the_direction_across_the_view_are_followed_or_not(error_budget):
+    """A 6-DoF route (pitch, yaw and roll a frame that vary, a sideways and a vertical part of the
+    travel that vary): the truth follows itself (every slope 1); a prediction with half the
+    pitch, the yaws right, no roll, three times the sideways travel and the vertical part of the
+    travel left out has exactly those slopes; a flat route's pitch and roll have none (None)."""
+    rng = np.random.default_rng(0)
+    n = 60
+    pitch, yaw, roll = rng.normal(0, 0.1, n), rng.normal(0, 2.0, n), rng.normal(0, 0.1, n)
+    side, up = rng.normal(0, 0.01, n), rng.normal(0, 0.01, n)
+
+    def drive(pitch_k: float, roll_k: float, side_k: float, up_k: float) -> np.ndarray:
+        rel = []
+        for i in range(n):
+            m = np.eye(4)
+            m[:3, :3] = rotation(pitch_k * pitch[i], yaw[i], roll_k * roll[i])
+            m[:3, 3] = np.array([side_k * side[i], up_k * up[i], 1.0]) * 0.8
+            rel.append(m)
+        return error_budget.compose(rel)
+
+    gt = drive(1, 1, 1, 1)
+    b = error_budget.budget(gt, gt)
+    assert [b[k] for k in ("pitch_slope", "yaw_slope", "roll_slope", "lateral_slope", "vertical_slope")] == [1] * 5
+    b = error_budget.budget(drive(0.5, 0, 3, 0), gt)
+    assert b["pitch_slope"] == pytest.approx(0.5, abs=2e-3) and b["yaw_slope"] == pytest.approx(1, abs=2e-3)
+    assert b["roll_slope"] == pytest.approx(0, abs=2e-3)
+    # the direction's parts: t / |t|, so three times the sideways part is slightly under 3
+    assert b["lateral_slope"] == pytest.approx(3, abs=0.01) and b["vertical_slope"] == pytest.approx(0, abs=1e-3)
+    flat = error_budget.compose([motion(y, [0, 0, 0.8]) for y in yaw])
+    b = error_budget.budget(flat, flat)
+    assert b["pitch_slope"] is None and b["roll_slope"] is None and b["vertical_slope"] is None
+    assert b["yaw_slope"] == 1 and b["lateral_slope"] is None
