@@ -41,7 +41,11 @@ One JSON line a (PoseNet, seed). ``--train-drives K`` also budgets the first K
 training drives (seen in training: a gap between them and the unseen routes is
 one of generalisation, not of fitting); ``--drives`` replaces the config's
 list of KITTI-raw drives to render and train on (more drives, more variety);
-``--config`` sets any value of config/config.yaml by its dotted path (for example
+``--climb-routes`` also budgets the same routes laid on their bump-and-grade ground (level at
+the start, then climbing: ``orbsfm.synth.terrain.climbing_terrain``) as ``climb:ROUTE``, for
+``climb_m`` beside ``climb_gt_m`` (the height gained up the first camera's -y, the prediction at
+the truth's scale) on a route that climbs; ``--config`` sets any value of config/config.yaml by
+its dotted path (for example
 ``synthetic.kitti_raw.frames=100 datasets.kitti_raw.min_speed_mps=0``: longer
 training drives with their stops kept); ``--keep DIR`` renders into DIR and keeps
 it, each route's predicted poses beside it (``DIR/POSENET-SEED/ROUTE.npy``), for a
@@ -146,6 +150,8 @@ def budget(pred: np.ndarray, gt: np.ndarray, dynamic: np.ndarray | None = None) 
             still_split[f"stopped_frames_{key}"] = int(sel.sum())
     return {
         "ate_ratio": round(ate(pred, gt, PAPER_ALIGNMENT) / guess, 3),
+        "climb_m": round(float(-pred[-1, 1, 3] * scale), 3),  # up the first camera's -y, at the truth's scale
+        "climb_gt_m": round(float(-gt[-1, 1, 3]), 3),
         "true_rotation": round(swapped(rel_g[:, :3, :3], t_p), 3),
         "true_direction": round(swapped(rel_p[:, :3, :3], unit_g * d_p[:, None]), 3),
         "true_distance": round(swapped(rel_p[:, :3, :3], unit_p * d_g[:, None] / scale), 3),
@@ -178,7 +184,7 @@ def _train_and_budget(job: tuple[dict, object, str]) -> dict:
     from orbsfm.train.trainer import Trainer
 
     torch.set_num_threads(1)
-    values, stores, out, train_drives = job
+    values, stores, out, train_drives, climb_routes = job
     opt = RunOptions.from_mapping(values)
     trainer = Trainer(opt, SnippetDataset(stores.train, stores.train_orb if opt.uses_orb else None), None, out,
                       device="cpu")
@@ -187,13 +193,14 @@ def _train_and_budget(job: tuple[dict, object, str]) -> dict:
     seconds = time.perf_counter() - t0
     trainer.pose_net.swap_weight = 1.0  # as every stage after training sees it
     routes = {}
-    for name, prepared, orb in stores.routes:
-        pairs = SnippetDataset([prepared], [orb] if opt.uses_orb else None, length=2)
-        pred = predict_trajectory(trainer.pose_net, pairs, densify_options=asdict(opt.densify))
-        store = open_prepared(prepared)
-        routes[name] = budget(pred, store.poses, None if store.dynamic is None else store.dynamic[:])
-        Path(out).mkdir(parents=True, exist_ok=True)
-        np.save(Path(out) / f"{name}.npy", pred)
+    for prefix, held_out in (("", stores.routes), ("climb:", climb_routes)):
+        for name, prepared, orb in held_out:
+            pairs = SnippetDataset([prepared], [orb] if opt.uses_orb else None, length=2)
+            pred = predict_trajectory(trainer.pose_net, pairs, densify_options=asdict(opt.densify))
+            store = open_prepared(prepared)
+            routes[prefix + name] = budget(pred, store.poses, None if store.dynamic is None else store.dynamic[:])
+            Path(out).mkdir(parents=True, exist_ok=True)
+            np.save(Path(out) / f"{prefix.replace(':', '-')}{name}.npy", pred)
     for prepared, orb in list(zip(stores.train, stores.train_orb))[:train_drives]:
         pairs = SnippetDataset([prepared], [orb] if opt.uses_orb else None, length=2)
         pred = predict_trajectory(trainer.pose_net, pairs, densify_options=asdict(opt.densify))
@@ -220,9 +227,11 @@ def main() -> None:
                     help="set a value of config/config.yaml by its dotted path (value parsed as YAML)")
     ap.add_argument("--keep", type=Path, default=None, metavar="DIR",
                     help="render and train in DIR and keep it, with each route's predicted poses")
+    ap.add_argument("--climb-routes", action="store_true",
+                    help="also budget the routes laid on their bump-and-grade ground (needs a grade)")
     args = ap.parse_args()
 
-    from orbsfm.experiments.learning import ROUTE_SEEDS, build_stores
+    from orbsfm.experiments.learning import ROUTE_SEEDS, build_routes, build_stores
 
     config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
     if args.effects is not None:
@@ -244,8 +253,9 @@ def main() -> None:
     tmp = args.keep or Path(tempfile.mkdtemp(prefix="orbsfm-budget-"))
     try:
         stores = build_stores(tmp, config, ROUTE_SEEDS[args.routes], base_dir=REPO)
+        climbs = build_routes(tmp / "climb", config, ROUTE_SEEDS[args.routes], climb=True) if args.climb_routes else []
         jobs = [({**config["training"]["defaults"], **over, "posenet": posenet, "seed": seed,
-                  "checkpoint_every": 10**9}, stores, str(tmp / f"{posenet}-{seed}"), args.train_drives)
+                  "checkpoint_every": 10**9}, stores, str(tmp / f"{posenet}-{seed}"), args.train_drives, climbs)
                 for posenet in args.posenets for seed in args.seeds]
         with multiprocessing.get_context("fork").Pool(args.jobs) as pool:
             for result in pool.imap_unordered(_train_and_budget, jobs):

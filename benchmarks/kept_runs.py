@@ -19,6 +19,11 @@ For each kept run (``DIR/POSENET-SEED``) it prints one JSON line:
   a frame and of the sideways and vertical parts of the direction of travel on the truth's
   (:func:`error_budget.motion_sense`), for runs kept before those columns were added.
 
+- ``climb_routes`` (with ``--climb-routes JSON``, the effects the runs were trained under): the
+  validation routes laid on their bump-and-grade ground (rendered once into ``DIR/climb``), each
+  run's checkpoint scored there: ATE / guess, ``climb_m`` beside ``climb_gt_m``, and the pitch
+  and vertical slopes (error_budget.py's ``budget``), for runs kept before ``--climb-routes``.
+
 The three bins are this project's synthetic world's; nothing here is a test.
 """
 
@@ -107,19 +112,53 @@ def still_probe(checkpoint: Path, prepared: Path) -> dict[str, float] | None:
     return {k: round(v / ref, 3) for k, v in probes.items()}
 
 
+def climb_routes(root: Path, effects: dict) -> list[tuple[str, Path, Path]]:
+    """The validation routes on their bump-and-grade ground under ``root``, rendered once."""
+    import yaml
+
+    from orbsfm.experiments.learning import VALIDATION_ROUTE_SEEDS, build_routes
+
+    names = [(f"seed{s}", root / "prepared" / f"route_{s}.zarr", root / "orb" / f"route_{s}.zarr")
+             for s in VALIDATION_ROUTE_SEEDS]
+    if all(p.exists() and o.exists() for _, p, o in names):
+        return names
+    config = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "config.yaml").read_text())
+    config["synthetic"]["effects"] = effects
+    return build_routes(root, config, VALIDATION_ROUTE_SEEDS, climb=True)
+
+
+def _climb_scores(checkpoint: Path, prepared: Path, orb: Path, budget) -> dict:
+    from dataclasses import asdict
+
+    from orbsfm.data.snippets import SnippetDataset
+    from orbsfm.infer.trajectory import load_networks, predict_trajectory
+    from orbsfm.io.store import open_prepared
+
+    _, pose_net, opt = load_networks(checkpoint)
+    pose_net.eval()
+    pose_net.swap_weight = 1.0
+    pred = predict_trajectory(pose_net, SnippetDataset([prepared], [orb] if opt.uses_orb else None, length=2),
+                              densify_options=asdict(opt.densify))
+    b = budget(pred, open_prepared(prepared).poses)
+    return {k: b[k] for k in ("ate_ratio", "climb_m", "climb_gt_m", "pitch_slope", "vertical_slope", "vertical_share")}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("dirs", nargs="+", type=Path, help="folders written by error_budget.py --keep")
     ap.add_argument("--route", default="7001", help="the route whose still frames are probed")
+    ap.add_argument("--climb-routes", default=None, metavar="JSON",
+                    help="the runs' synthetic.effects: also score each on the bump-and-grade validation routes")
     args = ap.parse_args()
 
     import torch
-    from error_budget import motion_sense  # run as a script, benchmarks/ is on the path
+    from error_budget import budget, motion_sense  # run as a script, benchmarks/ is on the path
 
     from orbsfm.io.store import open_prepared
 
     torch.set_num_threads(1)
     for root in args.dirs:
+        climbs = [] if args.climb_routes is None else climb_routes(root / "climb", json.loads(args.climb_routes))
         for run in sorted(p for p in root.iterdir() if p.is_dir() and (p / "checkpoint_latest.pt").exists()):
             pairs = [(np.load(f), open_prepared(root / "prepared" / f"route_{f.stem[4:]}.zarr").poses)
                      for f in sorted(run.glob("seed*.npy"))]
@@ -130,6 +169,8 @@ def main() -> None:
                 sense[f.stem[4:]] = motion_sense(rel_p, rel_g, d_g > 0.05 * d_g.max())  # error_budget's moving frames
             print(json.dumps({"dir": str(root), "run": run.name, "distance_by_speed": distance_by_speed(pairs),
                               "motion_sense": sense,
+                              "climb_routes": {name: _climb_scores(run / "checkpoint_latest.pt", prepared, orb, budget)
+                                               for name, prepared, orb in climbs},
                               "still_probe": still_probe(run / "checkpoint_latest.pt",
                                                          root / "prepared" / f"route_{args.route}.zarr")}),
                   flush=True)

@@ -160,11 +160,12 @@ def test_each_rotation_and_the_direction_across_the_view_are_followed_or_not(err
     """A 6-DoF route (pitch, yaw and roll a frame that vary, a sideways and a vertical part of the
     travel that vary): the truth follows itself (every slope 1); a prediction with half the
     pitch, the yaws right, no roll, three times the sideways travel and the vertical part of the
-    travel left out has exactly those slopes; a flat route's pitch and roll have none (None)."""
+    travel left out has exactly those slopes; a flat route's pitch and roll have none (None). The
+    route climbs: the truth's climb is its own, and a prediction at twice its size climbs the same."""
     rng = np.random.default_rng(0)
     n = 60
     pitch, yaw, roll = rng.normal(0, 0.1, n), rng.normal(0, 2.0, n), rng.normal(0, 0.1, n)
-    side, up = rng.normal(0, 0.01, n), rng.normal(0, 0.01, n)
+    side, up = rng.normal(0, 0.01, n), rng.normal(-0.02, 0.01, n)  # a route that climbs (-y)
 
     def drive(pitch_k: float, roll_k: float, side_k: float, up_k: float) -> np.ndarray:
         rel = []
@@ -183,6 +184,12 @@ def test_each_rotation_and_the_direction_across_the_view_are_followed_or_not(err
     assert b["roll_slope"] == pytest.approx(0, abs=2e-3)
     # the direction's parts: t / |t|, so three times the sideways part is slightly under 3
     assert b["lateral_slope"] == pytest.approx(3, abs=0.01) and b["vertical_slope"] == pytest.approx(0, abs=1e-3)
+    # the climb, up the first camera's -y, at the truth's scale: twice the size climbs the same
+    b = error_budget.budget(gt, gt)
+    assert b["climb_m"] == b["climb_gt_m"] == pytest.approx(-gt[-1, 1, 3], abs=5e-4) and abs(b["climb_gt_m"]) > 0.01
+    twice = gt.copy()
+    twice[:, :3, 3] *= 2
+    assert error_budget.budget(twice, gt)["climb_m"] == b["climb_gt_m"]
     flat = error_budget.compose([motion(y, [0, 0, 0.8]) for y in yaw])
     b = error_budget.budget(flat, flat)
     assert b["pitch_slope"] is None and b["roll_slope"] is None and b["vertical_slope"] is None

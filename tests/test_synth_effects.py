@@ -351,6 +351,38 @@ def test_a_graded_route_changes_height_and_pitch_and_the_warp_proof_holds(graded
         assert bad > err
 
 
+def test_a_bump_and_grade_route_starts_level_and_climbs_what_the_rolling_ground_does_not():
+    """The test routes (100 frames) on their seeds' rolling 4 % ground gain -0.60, -0.007 and +0.38 m
+    in the first camera's frame (8002's 7 mm a climb no tolerance in % can score); laid on the
+    bump-and-grade ground each starts level (the bumps alone under it) and gains 0.24-0.41 m,
+    slopes within the grade; with no grade, ``climb`` changes nothing."""
+    from orbsfm.synth.terrain import climbing_terrain
+
+    def gain(drive) -> float:
+        T = layouts.camera_poses_odometry(drive)
+        return float(-(np.linalg.inv(T[0]) @ T[-1])[1, 3])  # up the first camera's -y
+
+    eff = Effects(grade=0.04)
+    seeds = (8001, 8002, 8006)
+    rolling = [gain(layouts.make_drive(s, 100, effects=eff)) for s in seeds]
+    climbing = [layouts.make_drive(s, 100, effects=eff, climb=True) for s in seeds]
+    assert rolling == pytest.approx([-0.599, -0.007, 0.384], abs=1e-3)
+    assert [gain(d) for d in climbing] == pytest.approx([0.240, 0.406, 0.400], abs=1e-3)
+    for drive in climbing:
+        assert drive.world.terrain.max_slope == pytest.approx(0.04)
+        tilt = np.degrees(np.arccos(drive.vehicle_to_world[0][1, 1]))
+        assert tilt < np.degrees(np.arctan(0.25 * 0.04)) + 1e-9  # level but for the bumps
+    # the climbing wave's trough (level, the ground rising ahead) lies under the start, whichever way it heads
+    for heading in (0.0, 1.0, -2.5):
+        t = climbing_terrain(8001, 0.04, np.array([3.0, -4.0]), heading)
+        main = t.amplitude[0] * np.cos(t.wave[0] @ [3.0, -4.0] + t.phase[0]) * t.wave[0]  # its gradient there
+        assert np.abs(main).max() < 1e-12
+        ahead = np.array([3.0, -4.0]) + 10.0 * np.array([np.sin(heading), np.cos(heading)])
+        assert t.amplitude[0] * np.sin(t.wave[0] @ ahead + t.phase[0]) > -t.amplitude[0] + 0.02  # a trough, not a crest
+    flat = layouts.make_drive(8001, 20, climb=True)
+    assert np.array_equal(flat.vehicle_to_world, layouts.make_drive(8001, 20).vehicle_to_world)
+
+
 def test_oxts_packets_carry_the_climb_and_pykitti_reads_it_back(tmp_path):
     packets = layouts.oxts_packets(layouts.make_drive(11, 30, effects=Effects(grade=0.08)))
     assert np.ptp(packets[:, 2]) > 0.05  # the altitude changes along the route

@@ -83,8 +83,46 @@ class Stores:
     routes: list[tuple[str, Path, Path]]
 
 
+def _prepare_and_cache(source, root: Path, name: str, config: Mapping[str, Any], keep=None) -> tuple[Path, Path]:
+    """Prepare ``source`` into ``root/prepared/NAME.zarr`` and ORB-cache it into ``root/orb/NAME.zarr``."""
+    from orbsfm.orb.extract import extract_sequence
+    from orbsfm.orb.params import OrbParams
+    from orbsfm.prepare.stage import prepare_sequence
+
+    p, o = root / "prepared" / f"{name}.zarr", root / "orb" / f"{name}.zarr"
+    prepare_sequence(source, p, (config["prepare"]["width"], config["prepare"]["height"]), keep=keep, progress=False)
+    extract_sequence(p, o, OrbParams.from_mapping(config["orb"]), progress=False)
+    return p, o
+
+
+def build_routes(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence[int] = TEST_ROUTE_SEEDS,
+                 route_frames: int | None = None, climb: bool = False) -> list[tuple[str, Path, Path]]:
+    """Render, prepare and ORB-cache unseen odometry routes under ``root``: (name, prepared, orb) each.
+
+    Args:
+        config: a synthetic config, as :func:`build_stores` reads it.
+        held_out_seeds: odometry route seeds (100 frames, with a turn and a stop).
+        climb: lay each route on its bump-and-grade ground (with ``synthetic.effects.grade``:
+            level at the start, then climbing; :func:`orbsfm.synth.terrain.climbing_terrain`).
+    """
+    from orbsfm.io import kitti_odometry
+    from orbsfm.synth import layouts
+    from orbsfm.synth.effects import Effects
+
+    syn = config["synthetic"]
+    effects = Effects.from_mapping(syn.get("effects"))
+    routes = []
+    for i, seed in enumerate(held_out_seeds):
+        seq = f"{i:02d}"
+        drive = layouts.make_drive(seed, route_frames or syn["kitti_odometry"]["frames"], effects=effects, climb=climb)
+        layouts.write_kitti_odometry(root / "kitti_odometry", seq, drive, tuple(syn["native_size"]))
+        routes.append((f"seed{seed}",) + _prepare_and_cache(kitti_odometry.read_sequence(root / "kitti_odometry", seq, 2),
+                                                            root, f"route_{seed}", config))
+    return routes
+
+
 def build_stores(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence[int] = TEST_ROUTE_SEEDS,
-                 route_frames: int | None = None, base_dir: Path = Path(".")) -> Stores:
+                 route_frames: int | None = None, base_dir: Path = Path("."), climb: bool = False) -> Stores:
     """Render, prepare and ORB-cache the default's training drives and unseen routes under ``root``.
 
     Args:
@@ -92,33 +130,21 @@ def build_stores(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence
             ``datasets.kitti_raw``, ``prepare`` and ``orb`` sections are used.
         held_out_seeds: odometry route seeds (100 frames, with a turn and a stop).
         base_dir: the folder the config's relative paths (the split lists) are read from.
+        climb: the routes on their bump-and-grade ground (:func:`build_routes`).
     """
     from orbsfm.core.splits import moving_frames
-    from orbsfm.io import kitti_odometry, kitti_raw
-    from orbsfm.orb.extract import extract_sequence
-    from orbsfm.orb.params import OrbParams
-    from orbsfm.prepare.stage import prepare_sequence
+    from orbsfm.io import kitti_raw
     from orbsfm.synth import layouts
-    from orbsfm.synth.rig import derived_seed
-
     from orbsfm.synth.effects import Effects
+    from orbsfm.synth.rig import derived_seed
 
     syn, raw = config["synthetic"], config["datasets"]["kitti_raw"]
     effects = Effects.from_mapping(syn.get("effects"))
     native = tuple(syn["native_size"])
-    size = (config["prepare"]["width"], config["prepare"]["height"])
-    orb = OrbParams.from_mapping(config["orb"])
     test = {line.split("#")[0].strip() for line in (Path(base_dir) / raw["test_scenes"]).read_text().splitlines()}
     date = syn["kitti_raw"]["date"]
     raw_root = root / "kitti_raw"
     layouts.write_kitti_raw_calib(raw_root / date, native)
-
-    def prep(source, name: str, keep=None) -> tuple[Path, Path]:
-        p, o = root / "prepared" / f"{name}.zarr", root / "orb" / f"{name}.zarr"
-        prepare_sequence(source, p, size, keep=keep, progress=False)
-        extract_sequence(p, o, orb, progress=False)
-        return p, o
-
     train, train_orb = [], []
     for number in syn["kitti_raw"]["drives"]:
         drive = f"{date}_drive_{number}"
@@ -130,17 +156,11 @@ def build_stores(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence
                                                          syn["kitti_raw"]["frames"], effects=effects), native, cams)
         for cam in raw["cameras"]:
             src = kitti_raw.read_drive(raw_root, drive, cam)
-            p, o = prep(src, f"{drive}_{cam}", moving_frames(src.speed, src.timestamps, raw["min_speed_mps"]))
+            p, o = _prepare_and_cache(src, root, f"{drive}_{cam}", config,
+                                      moving_frames(src.speed, src.timestamps, raw["min_speed_mps"]))
             train.append(p)
             train_orb.append(o)
-    routes = []
-    for i, seed in enumerate(held_out_seeds):
-        seq = f"{i:02d}"
-        drive = layouts.make_drive(seed, route_frames or syn["kitti_odometry"]["frames"], effects=effects)
-        layouts.write_kitti_odometry(root / "kitti_odometry", seq, drive, native)
-        routes.append((f"seed{seed}",) + prep(kitti_odometry.read_sequence(root / "kitti_odometry", seq, 2),
-                                              f"route_{seed}"))
-    return Stores(train, train_orb, routes)
+    return Stores(train, train_orb, build_routes(root, config, held_out_seeds, route_frames, climb))
 
 
 def score_routes(pose_net, routes: Sequence[tuple[str, Path, Path]], densify: Mapping[str, Any] | None = None

@@ -31,7 +31,7 @@ from orbsfm.io.atomic import atomic_directory, write_text
 from orbsfm.synth import rig
 from orbsfm.synth.effects import (Effects, apply_photometric, body_motion, body_transforms, exposure_gains,
                                   exposure_offsets, lane_sway, plain_walls)
-from orbsfm.synth.terrain import grade_motion, make_terrain
+from orbsfm.synth.terrain import climbing_terrain, grade_motion, make_terrain
 from orbsfm.synth.traffic import Traffic, dynamic_mask, make_traffic
 
 FPS = 10.0
@@ -144,7 +144,10 @@ class Drive:
         return apply_photometric(rgb, self.effects, self.seed, frame, gain, camera)
 
 
-def make_drive(seed: int, frames: int, *, stops: bool = True, effects: Effects | None = None) -> Drive:
+def make_drive(seed: int, frames: int, *, stops: bool = True, effects: Effects | None = None,
+               climb: bool = False) -> Drive:
+    """The world of ``seed`` and a route through it; ``climb`` (with ``effects.grade``) lays the
+    route on a bump-and-grade ground that starts level and climbs (:func:`climbing_terrain`)."""
     from orbsfm.synth.city import make_world
     from orbsfm.synth.routes import make_route
 
@@ -153,7 +156,9 @@ def make_drive(seed: int, frames: int, *, stops: bool = True, effects: Effects |
     traj = lane_sway(effects, seed, make_route(world, seed, frames, fps=FPS, stops=stops))
     T_wv = traj.vehicle_to_world()
     if effects.grade > 0:  # the vehicle rides the terrain: its height, pitch and roll
-        world = replace(world, terrain=make_terrain(seed, effects.grade))
+        terrain = (climbing_terrain(seed, effects.grade, np.asarray(traj.position)[0], float(traj.yaw[0])) if climb
+                   else make_terrain(seed, effects.grade))
+        world = replace(world, terrain=terrain)
         T_wv = T_wv @ body_transforms(grade_motion(world.terrain, np.asarray(traj.position), np.asarray(traj.yaw)))
     if effects.moves_body:
         T_wv = T_wv @ body_transforms(body_motion(effects, seed, np.asarray(traj.position)))

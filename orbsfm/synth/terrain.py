@@ -177,6 +177,30 @@ def make_terrain(seed: int, grade: float, waves: int = 2) -> Terrain | None:
     return Terrain(amplitude=a, wave=k, phase=rng.uniform(0.0, 2 * math.pi, waves))
 
 
+CLIMB_WAVELENGTH_M = 100.0
+"""The wave a bump-and-grade route climbs: level at its start, its slope steepest 25 m on."""
+CLIMB_SHARE = 0.75
+"""Share of ``grade`` that wave takes; the world seed's own terrain, at the rest, makes the bumps."""
+
+
+def climbing_terrain(seed: int, grade: float, start: np.ndarray, heading: float) -> Terrain | None:
+    """A bump-and-grade route's ground (None at 0): one long wave along the route's first
+    heading (``heading`` radians, world (x, z) direction (sin, cos), as a route's yaw) with its
+    trough under ``start`` (world (x, z)), so that the vehicle starts level and climbs
+    (2 x 0.75 x 0.04 x 100 / 2 pi = 0.95 m over the wave's first half at ``grade`` 0.04: a
+    climb a first camera's frame sees, where the seed's rolling ground, level on average,
+    climbs a few tenths of a metre), plus :func:`make_terrain`'s ground at a quarter of the
+    slope as the bumps. Slopes stay within ``grade``."""
+    base = make_terrain(seed, grade)
+    if base is None:
+        return None
+    k = 2 * math.pi / CLIMB_WAVELENGTH_M
+    along = np.array([math.sin(heading), math.cos(heading)])
+    phase = -k * float(along @ np.asarray(start, dtype=np.float64)) - math.pi / 2  # the trough at the start
+    return Terrain(amplitude=np.r_[CLIMB_SHARE * grade / k, (1 - CLIMB_SHARE) * base.amplitude],
+                   wave=np.vstack([k * along[None], base.wave]), phase=np.r_[phase, base.phase])
+
+
 def grade_motion(terrain: Terrain | None, position: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """(N, 3) pitch (rad, + = nose down), roll (rad, + = right side down) and heave (m, up) of a
     vehicle on the terrain at ground positions (N, 2) world (x, z) with headings ``yaw`` (N,):
