@@ -15,6 +15,8 @@ truth's, everything else predicted:
 - ``ate_ratio``: as predicted;
 - ``true_rotation``: the true rotations with the predicted translations;
 - ``true_direction``: the true direction of travel at the predicted distances;
+- ``true_sideways`` / ``true_vertical``: the predicted direction with only its sideways (x) or
+  vertical (y) part the truth's (the other two rescaled to a unit direction);
 - ``true_distance``: the predicted directions at the true distances;
 - ``true_stops``: the truth's translation on the frames where the truth is (almost) still
   (moving less than 5 % of the route's fastest frame), the predicted one elsewhere;
@@ -117,6 +119,18 @@ def motion_sense(rel_p: np.ndarray, rel_g: np.ndarray, moving: np.ndarray) -> di
             "vertical_slope": follows(u_p[:, 1], u_g[:, 1])}
 
 
+def with_part(unit_p: np.ndarray, unit_g: np.ndarray, axis: int) -> np.ndarray:
+    """(N, 3) predicted directions of travel with their ``axis`` part (0 sideways, 1 vertical) the
+    truth's, the other two scaled to keep unit length (a still frame's zero direction stays zero)."""
+    out = unit_p.copy()
+    out[:, axis] = unit_g[:, axis]
+    rest = [a for a in range(3) if a != axis]
+    norm = np.linalg.norm(unit_p[:, rest], axis=1)
+    keep = np.sqrt(np.clip(1 - unit_g[:, axis] ** 2, 0, None)) / np.maximum(norm, 1e-12)
+    out[:, rest] = unit_p[:, rest] * keep[:, None]
+    return np.where((np.linalg.norm(unit_p, axis=1) > 0)[:, None], out, 0.0)
+
+
 def budget(pred: np.ndarray, gt: np.ndarray, dynamic: np.ndarray | None = None) -> dict:
     """The error budget of one route (see the module docstring); ``dynamic``, the route's
     (N, H, W) 0/1 mask of moving objects, also splits the still frames' motion by whether
@@ -154,6 +168,8 @@ def budget(pred: np.ndarray, gt: np.ndarray, dynamic: np.ndarray | None = None) 
         "climb_gt_m": round(float(-gt[-1, 1, 3]), 3),
         "true_rotation": round(swapped(rel_g[:, :3, :3], t_p), 3),
         "true_direction": round(swapped(rel_p[:, :3, :3], unit_g * d_p[:, None]), 3),
+        "true_sideways": round(swapped(rel_p[:, :3, :3], with_part(unit_p, unit_g, 0) * d_p[:, None]), 3),
+        "true_vertical": round(swapped(rel_p[:, :3, :3], with_part(unit_p, unit_g, 1) * d_p[:, None]), 3),
         "true_distance": round(swapped(rel_p[:, :3, :3], unit_p * d_g[:, None] / scale), 3),
         "true_stops": round(swapped(rel_p[:, :3, :3], np.where(moving[:, None], t_p, t_g / scale)), 3),
         "flat_distance": round(swapped(rel_p[:, :3, :3],

@@ -17,7 +17,8 @@ For each kept run (``DIR/POSENET-SEED``) it prints one JSON line:
 
 - ``motion_sense``: per route, error_budget.py's slopes of the predicted pitch, yaw and roll
   a frame and of the sideways and vertical parts of the direction of travel on the truth's
-  (:func:`error_budget.motion_sense`), for runs kept before those columns were added.
+  (:func:`error_budget.motion_sense`), and its ATE swaps of the rotations, the direction and its
+  sideways and vertical parts (:data:`SENSE`), for runs kept before those columns were added.
 
 - ``climb_routes`` (with ``--climb-routes JSON``, the effects the runs were trained under): the
   validation routes laid on their bump-and-grade ground (rendered once into ``DIR/climb``), each
@@ -36,6 +37,8 @@ from pathlib import Path
 import numpy as np
 
 BINS_M = ((0.02, 0.2), (0.2, 0.36), (0.36, 1.0))
+SENSE = ("ate_ratio", "true_rotation", "true_direction", "true_sideways", "true_vertical", "pitch_slope",
+         "yaw_slope", "roll_slope", "lateral_slope", "vertical_slope")
 
 
 def relative_distances(poses: np.ndarray) -> np.ndarray:
@@ -152,7 +155,7 @@ def main() -> None:
     args = ap.parse_args()
 
     import torch
-    from error_budget import budget, motion_sense  # run as a script, benchmarks/ is on the path
+    from error_budget import budget  # run as a script, benchmarks/ is on the path
 
     from orbsfm.io.store import open_prepared
 
@@ -162,11 +165,8 @@ def main() -> None:
         for run in sorted(p for p in root.iterdir() if p.is_dir() and (p / "checkpoint_latest.pt").exists()):
             pairs = [(np.load(f), open_prepared(root / "prepared" / f"route_{f.stem[4:]}.zarr").poses)
                      for f in sorted(run.glob("seed*.npy"))]
-            sense = {}
-            for f, (pred, gt) in zip(sorted(run.glob("seed*.npy")), pairs):
-                rel_p, rel_g = np.linalg.inv(pred[:-1]) @ pred[1:], np.linalg.inv(gt[:-1]) @ gt[1:]
-                d_g = np.linalg.norm(rel_g[:, :3, 3], axis=1)
-                sense[f.stem[4:]] = motion_sense(rel_p, rel_g, d_g > 0.05 * d_g.max())  # error_budget's moving frames
+            sense = {f.stem[4:]: {k: v for k, v in budget(pred, gt).items() if k in SENSE}
+                     for f, (pred, gt) in zip(sorted(run.glob("seed*.npy")), pairs)}
             print(json.dumps({"dir": str(root), "run": run.name, "distance_by_speed": distance_by_speed(pairs),
                               "motion_sense": sense,
                               "climb_routes": {name: _climb_scores(run / "checkpoint_latest.pt", prepared, orb, budget)

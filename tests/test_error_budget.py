@@ -72,6 +72,7 @@ def test_each_part_replaced_by_the_truth_removes_exactly_its_error(error_budget)
                       np.array([0, 0.1, 1.0]) / np.hypot(0.1, 1.0) * m[2, 3]) for m in true]
     b = error_budget.budget(error_budget.compose(sinking), gt)
     assert b["true_direction"] < 1e-6 and b["true_distance"] > 0.01
+    assert b["true_vertical"] < 1e-6 and b["true_sideways"] == b["ate_ratio"] > 0.01  # its vertical part alone
     assert b["vertical_share"] == pytest.approx(0.1, abs=1e-3) and b["vertical_share_gt"] == 0
     # sideways (30 % of the travel to the right, +x): the lateral share says so, the vertical one does not
     sideways = [motion(np.degrees(np.arctan2(m[0, 2], m[2, 2])),
@@ -79,6 +80,14 @@ def test_each_part_replaced_by_the_truth_removes_exactly_its_error(error_budget)
     b = error_budget.budget(error_budget.compose(sideways), gt)
     assert b["lateral_share"] == pytest.approx(0.3, abs=1e-3) and b["lateral_share_gt"] == 0
     assert b["vertical_share"] == 0 and b["true_direction"] < 1e-6
+    assert b["true_sideways"] < 1e-6 and b["true_vertical"] == b["ate_ratio"]  # (a lean about y, which the turns
+    # share, is a rotation of the whole path: the 7-DoF alignment takes it out, its ATE is 0 too)
+    # leaning into the turn only (the trained PoseNets' way): it costs, and the true sideways part undoes it
+    leaning = [motion(np.degrees(np.arctan2(m[0, 2], m[2, 2])),
+                      (np.array([0.3, 0, 1.0]) / np.hypot(0.3, 1.0) if m[0, 2] else np.array([0, 0, 1.0])) * m[2, 3])
+               for m in true]
+    b = error_budget.budget(error_budget.compose(leaning), gt)
+    assert b["ate_ratio"] > 0.01 and b["true_sideways"] < 1e-6 and b["true_vertical"] == b["ate_ratio"]
 
 
 def test_the_sense_of_speed_is_measured_by_slope_and_flat_distance(error_budget):
