@@ -19,9 +19,9 @@ For each kept run (``DIR/POSENET-SEED``) it prints one JSON line:
   a frame and of the sideways and vertical parts of the direction of travel on the truth's
   (:func:`error_budget.motion_sense`), and its ATE swaps of the rotations, the direction and its
   sideways and vertical parts (:data:`SENSE`), for runs kept before those columns were added.
-
 - ``climb_routes`` (with ``--climb-routes JSON``, the effects the runs were trained under): the
-  validation routes laid on their bump-and-grade ground (rendered once into ``DIR/climb``), each
+  validation routes laid on their bump-and-grade ground (rendered once into ``DIR/climb``, at
+  config/config.yaml's prepare size: not for runs trained at another), each
   run's checkpoint scored there: ATE / guess, ``climb_m`` beside ``climb_gt_m``, and the pitch
   and vertical slopes (error_budget.py's ``budget``), for runs kept before ``--climb-routes``.
 
