@@ -203,3 +203,19 @@ def test_each_rotation_and_the_direction_across_the_view_are_followed_or_not(err
     b = error_budget.budget(flat, flat)
     assert b["pitch_slope"] is None and b["roll_slope"] is None and b["vertical_slope"] is None
     assert b["yaw_slope"] == 1 and b["lateral_slope"] is None
+
+
+def test_climb_figure_puts_a_prediction_at_the_truths_scale():
+    """benchmarks/climb_figure.py's height_profile: a route 1 m a frame forward and 0.1 m up; a
+    prediction at half the size, scaled to the route's length, gains the same height."""
+    spec = importlib.util.spec_from_file_location("climb_figure", REPO / "benchmarks" / "climb_figure.py")
+    climb_figure = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(climb_figure)
+    gt = np.tile(np.eye(4), (11, 1, 1))
+    gt[:, 2, 3], gt[:, 1, 3] = np.arange(11), -0.1 * np.arange(11)  # up is -y
+    s, h = climb_figure.height_profile(gt)
+    assert s[-1] == pytest.approx(10 * np.hypot(1, 0.1)) and h[-1] == pytest.approx(1.0)
+    half = gt.copy()
+    half[:, :3, 3] *= 0.5
+    s2, h2 = climb_figure.height_profile(half, s[-1])
+    assert np.allclose(s2, s) and np.allclose(h2, h)
