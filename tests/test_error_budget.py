@@ -143,7 +143,6 @@ def test_kept_runs_bins_the_distance_by_the_true_ones_size(error_budget):
     assert kept_runs.distance_by_speed([(pred, gt)]) == {"0.02-0.2": 1.5, "0.2-0.36": 1.0, "0.36-1.0": 0.9}
 
 
-
 def rotation(pitch_deg: float, yaw_deg: float, roll_deg: float) -> np.ndarray:
     """Rz(roll) Ry(yaw) Rx(pitch), camera axes (x right, y down, z forward)."""
     p, y, r = np.radians([pitch_deg, yaw_deg, roll_deg])

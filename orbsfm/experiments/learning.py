@@ -122,7 +122,7 @@ def build_routes(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence
 
 
 def build_stores(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence[int] = TEST_ROUTE_SEEDS,
-                 route_frames: int | None = None, base_dir: Path = Path("."), climb: bool = False) -> Stores:
+                 route_frames: int | None = None, base_dir: Path = Path(".")) -> Stores:
     """Render, prepare and ORB-cache the default's training drives and unseen routes under ``root``.
 
     Args:
@@ -130,7 +130,6 @@ def build_stores(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence
             ``datasets.kitti_raw``, ``prepare`` and ``orb`` sections are used.
         held_out_seeds: odometry route seeds (100 frames, with a turn and a stop).
         base_dir: the folder the config's relative paths (the split lists) are read from.
-        climb: the routes on their bump-and-grade ground (:func:`build_routes`).
     """
     from orbsfm.core.splits import moving_frames
     from orbsfm.io import kitti_raw
@@ -160,7 +159,7 @@ def build_stores(root: Path, config: Mapping[str, Any], held_out_seeds: Sequence
                                       moving_frames(src.speed, src.timestamps, raw["min_speed_mps"]))
             train.append(p)
             train_orb.append(o)
-    return Stores(train, train_orb, build_routes(root, config, held_out_seeds, route_frames, climb))
+    return Stores(train, train_orb, build_routes(root, config, held_out_seeds, route_frames))
 
 
 def score_routes(pose_net, routes: Sequence[tuple[str, Path, Path]], densify: Mapping[str, Any] | None = None
