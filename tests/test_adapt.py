@@ -221,6 +221,26 @@ def test_consecutive_pairs_warp_each_frame_against_the_next(scene):
     assert torch.equal(first["pose"], cons["pose"])
 
 
+def test_soa_adds_the_arc_prior_of_its_weights_over_every_pose_of_the_snippet(scene):
+    from orbsfm.adapt.soa import snippet_losses
+    from orbsfm.infer.trajectory import batch_inputs
+    from orbsfm.models.losses import arc_prior
+    from orbsfm.train.options import LossWeights
+
+    depth_net, pose_net, _ = load_networks(scene["checkpoint"])
+    depth_net.eval(), pose_net.eval()
+    p, o = scene["fog"]
+    with torch.no_grad():
+        rgb, net, orb, K = batch_inputs([SnippetDataset([p], [o], length=3)[0]], "cpu")
+        off = snippet_losses(depth_net, pose_net, rgb, net, orb, K, LossWeights())
+        on = snippet_losses(depth_net, pose_net, rgb, net, orb, K, LossWeights(arc=0.5))
+        poses = [pose_net(torch.cat([net[:, a], net[:, c]], 1), torch.cat([orb[:, a], orb[:, c]], 1))
+                 for a, c in ((0, 1), (1, 0), (0, 2), (2, 0))]
+    assert "arc" not in off
+    assert float(on["arc"]) == pytest.approx(float(arc_prior(torch.cat(poses))), rel=1e-5)
+    assert float(on["total"] - off["total"]) == pytest.approx(0.5 * float(on["arc"]), rel=1e-4)
+
+
 def test_adapt_id_names_every_option():
     assert SoaOptions().adapt_id == SoaOptions().adapt_id
     assert SoaOptions(iterations=3).adapt_id != SoaOptions().adapt_id

@@ -358,3 +358,60 @@ def test_still_share_applies_from_its_iteration():
     assert set(lo.pair_options()) <= set(inspect.signature(L.pair_loss).parameters)
     with pytest.raises(InvalidValueError, match="still_share_from"):
         LossOptions(still_share_from=-1)
+
+
+# 4. the arc prior --------------------------------------------------------------------------------
+
+def _arc_pose(angles: tuple[float, float, float], length: float) -> torch.Tensor:
+    """The pose vector of a camera that moves ``length`` along a circular arc turning by the
+    Euler ``angles`` (rx, ry, rz): the chord is the forward axis turned by half the rotation,
+    exactly for a turn about one axis."""
+    r = torch.tensor([angles], dtype=torch.float64)
+    T = torch.eye(4, dtype=torch.float64)[None].clone()
+    T[:, :3, :3] = G.euler2mat(r)
+    T[:, :3, 3] = length * G.euler2mat(r / 2)[:, :, 2]
+    return G.mat2pose_vec(T)
+
+
+def test_arc_prior_is_zero_on_arcs_either_way_and_counts_the_share_that_leaves_them():
+    arcs = [_arc_pose(a, s) for a, s in (((0, 0.3, 0), 2.0), ((0.05, 0, 0), 0.7), ((0, -0.02, 0), -1.3))]
+    # the camera-to-camera transform and its inverse are both on their arcs: either order of a pair
+    inverses = [G.mat2pose_vec(torch.linalg.inv(G.to_homogeneous(G.pose_vec2mat(p)))) for p in arcs]
+    assert float(L.arc_prior(torch.cat(arcs + inverses))) < 1e-28
+    # a translation square to the chord costs 1; at 45 degrees to it, 1/2; whatever its length
+    assert float(L.arc_prior(torch.tensor([[3.0, 0, 0, 0, 0, 0]]))) == pytest.approx(1.0)
+    assert float(L.arc_prior(torch.tensor([[0.0, 1.0, 1.0, 0, 0, 0], [0, 5.0, 5.0, 0, 0, 0]]))) == pytest.approx(0.5)
+    # the mean square across the line over the mean |t|^2: a long pair weighs more than a short one
+    two = torch.tensor([[1.0, 0, 0, 0, 0, 0], [0, 0, 3.0, 0, 0, 0]])
+    assert float(L.arc_prior(two)) == pytest.approx(1.0 / 10.0)
+    # the prior moves the translation, never the rotation
+    p = torch.tensor([[0.2, 0.1, 1.0, 0.01, 0.05, -0.02]], requires_grad=True)
+    L.arc_prior(p).backward()
+    assert torch.all(p.grad[:, 3:] == 0) and float(p.grad[:, :3].abs().sum()) > 0
+    assert float(L.arc_prior(torch.zeros(2, 6))) == 0.0  # a still camera: nothing to leave
+    with pytest.raises(ValueError, match=r"\(N, 6\)"):
+        L.arc_prior(torch.zeros(2, 7))
+
+
+@pytest.mark.parametrize("effects", [False, True])
+def test_the_worlds_true_motion_keeps_to_its_arcs_and_a_lean_into_the_turns_does_not(effects):
+    """The synthetic world's vehicle steers along its path (orbsfm.synth): its true frame-to-frame
+    poses lie on arcs, up to the body's pitch, roll and heave when those are on. Turning each
+    translation by half its rotation more (the lean of the learned PoseNets, one chord's worth)
+    costs several times that floor."""
+    from pathlib import Path
+
+    import yaml
+
+    from orbsfm.synth import layouts
+    from orbsfm.synth.effects import Effects
+
+    kw = {"effects": Effects(**yaml.safe_load((Path(__file__).parents[1] / "config" / "effects.yaml").open())["synthetic"]["effects"])} if effects else {}
+    T = layouts.camera_poses_odometry(layouts.make_drive(seed=7001, frames=100, **kw))
+    rel = torch.from_numpy(np.stack([np.linalg.inv(T[i + 1]) @ T[i] for i in range(len(T) - 1)]))
+    truth = G.mat2pose_vec(rel)
+    lean = truth.clone()
+    lean[:, :3] = (G.euler2mat(truth[:, 3:] / 2) @ truth[:, :3, None])[..., 0]
+    floor, leaning = float(L.arc_prior(truth)), float(L.arc_prior(lean))
+    assert floor < (2e-4 if effects else 1e-7)
+    assert leaning > 2.5 * floor and leaning > 2e-4

@@ -165,6 +165,26 @@ def test_still_pairs_differ_by_noise_alone_and_an_antisymmetric_posenet_pays_onl
         _options(still={"noise": -1})
 
 
+def test_the_arc_prior_adds_its_weight_times_the_arc_term_over_every_pose_of_the_snippet(tiny_sets):
+    from orbsfm.models.losses import arc_prior
+
+    train, _ = tiny_sets
+    batch = torch.utils.data.default_collate([train[0], train[1]])
+    out = {}
+    for arc in (0.0, 0.25):
+        t = Trainer(_options(weights={"arc": arc}), train, None, "/nonexistent", device="cpu")
+        inputs = t.process_batch(batch, None)
+        with torch.no_grad():
+            out[arc] = t.compute_losses(inputs)
+            poses = t.predict_poses(inputs["net_rgb"], inputs["orb"])
+    assert "arc" not in out[0.0]  # off: the loss, and its floats, as before
+    expected = arc_prior(torch.cat(list(poses.values())))
+    assert float(out[0.25]["arc"]) == pytest.approx(float(expected), rel=1e-6) and float(expected) > 0
+    assert float(out[0.25]["total"] - out[0.0]["total"]) == pytest.approx(0.25 * float(expected), rel=1e-4)
+    with pytest.raises(InvalidValueError, match="arc"):
+        _options(weights={"arc": -1.0})
+
+
 def test_overfitting_one_snippet_cuts_the_photometric_loss_by_half(tiny_sets, tmp_path):
     """The issue asks for half in 200 steps; on the synthetic world 30 already do it
     (benchmarks/bench_train.py runs the full 200: see docs/BENCHMARKS.md)."""

@@ -77,7 +77,7 @@ def snippet_losses(depth_net: torch.nn.Module, pose_net: torch.nn.Module, rgb: t
 
     Returns:
         photometric, geometry and smoothness (summed over references, both
-        directions and frames, as the training loss is), total, and ``pose``
+        directions and frames, as the training loss is), ``arc`` (with ``weights.arc``), total, and ``pose``
         (1, 6) = frame 0 -> 1.
     """
 
@@ -97,6 +97,11 @@ def snippet_losses(depth_net: torch.nn.Module, pose_net: torch.nn.Module, rgb: t
     images = net_rgb if loss.images == "normalised" else rgb
     losses = frame_pairs_loss(images, depths, pair_poses, K, (weights.photometric, weights.smoothness, weights.geometry),
                               **loss.pair_options())
+    if weights.arc > 0:  # the arc prior over every pose of the snippet, both orders
+        from orbsfm.models.losses import arc_prior
+
+        losses["arc"] = arc_prior(torch.cat([p for both in pair_poses.values() for p in both]))
+        losses["total"] = losses["total"] + weights.arc * losses["arc"]
     return {**losses, "pose": pair_poses[0, 1][0] if (0, 1) in pair_poses else None}
 
 

@@ -19,7 +19,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from orbsfm.errors import InvalidValueError
-from orbsfm.models.geometry import check_shape, inverse_warp_depth
+from orbsfm.models.geometry import check_shape, euler2mat, inverse_warp_depth
 
 PHOTO_WEIGHT = 1.0
 SMOOTH_WEIGHT = 0.1
@@ -117,6 +117,33 @@ def geometry_consistency(projected_depth: torch.Tensor, sampled_ref_depth: torch
         raise InvalidValueError(f"projected_depth must have shape (B, 1, H, W), got {tuple(projected_depth.shape)}")
     diff = (projected_depth - sampled_ref_depth).abs() / (projected_depth + sampled_ref_depth).clamp(min=1e-7)
     return diff.clamp(0, 1)
+
+
+def arc_prior(poses: torch.Tensor) -> torch.Tensor:
+    """How far the translations leave the arcs that their rotations imply (this project's prior,
+    not the paper's; ``weights.arc``): a scalar.
+
+    A vehicle that neither slides nor hops moves, between two frames, along a circular arc whose
+    chord is the forward axis turned by half the rotation (Scaramuzza et al., ICRA 2009, the
+    1-point model, here in 3D): ``t`` parallel to ``d = R(r / 2) e_z``. The prior is the mean
+    squared part of ``t`` across that line over the mean ``|t|^2`` (no gradient through the
+    latter, nor through ``r``: the prior moves the translation towards the rotation's arc, not the
+    rotation towards the translation). Forward and backward along the line cost nothing, so
+    the direction of travel is still learned; the scale too. ``R(r / 2)`` takes half the Euler
+    angles: the half rotation to second order in the frame-to-frame angle.
+
+    Args:
+        poses: (N, 6) pose vectors [tx, ty, tz, rx, ry, rz] (:mod:`orbsfm.models.geometry`).
+
+    Returns:
+        () in [0, 1]: 0 when every translation lies on its arc's chord, 1 when every one is
+        square to it (the denominator is floored at 1e-12).
+    """
+    check_shape("poses", poses, "(N, 6)", 2, {1: 6})
+    t = poses[:, :3]
+    d = euler2mat(poses[:, 3:].detach() / 2)[:, :, 2]
+    across = torch.linalg.cross(t, d, dim=1)
+    return (across ** 2).sum(1).mean() / (t.detach() ** 2).sum(1).mean().clamp(min=1e-12)
 
 
 def self_discovered_mask(depth_diff: torch.Tensor) -> torch.Tensor:

@@ -16,11 +16,18 @@ DEPTH_BATCHES = ("snippet", "frame")
 
 @dataclass(frozen=True)
 class LossWeights:
-    """Weights of the loss terms (paper: photometric 1, smoothness 0.1, geometry 0.5)."""
+    """Weights of the loss terms (paper: photometric 1, smoothness 0.1, geometry 0.5) and of
+    this project's arc prior (:func:`~orbsfm.models.losses.arc_prior`; 0, the paper: off)."""
 
     photometric: float = 1.0
     smoothness: float = 0.1
     geometry: float = 0.5
+    arc: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("photometric", "smoothness", "geometry", "arc"):
+            if not getattr(self, name) >= 0:
+                raise InvalidValueError(f"weights.{name} must be >= 0, got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)

@@ -189,9 +189,7 @@ class Trainer:
                     total[k] = total[k] + losses[k] if k in total else losses[k]
             total["total"] = w.photometric * total["photometric"] + w.smoothness * total["smoothness"] \
                 + w.geometry * total["geometry"]
-            if pose_scale is not None:
-                total["pose_scale"] = pose_scale
-            return total
+            return self._with_priors(total, poses, pose_scale)
         for s, depth in enumerate(depths):
             if s:
                 b, l = rgb.shape[:2]
@@ -203,6 +201,17 @@ class Trainer:
                                   **options)
             for k, v in losses.items():
                 total[k] = total.get(k, 0) + v / len(depths)
+        return self._with_priors(total, poses, pose_scale)
+
+    def _with_priors(self, total: dict[str, torch.Tensor], poses: dict[str, torch.Tensor],
+                     pose_scale: torch.Tensor | None) -> dict[str, torch.Tensor]:
+        """``total`` with the arc prior added (``weights.arc`` > 0: over every pose of the
+        snippet, both orders) and ``pose_scale`` kept for the still pairs' term."""
+        if self.opt.weights.arc > 0:
+            from orbsfm.models.losses import arc_prior
+
+            total["arc"] = arc_prior(torch.cat(list(poses.values())))
+            total["total"] = total["total"] + self.opt.weights.arc * total["arc"]
         if pose_scale is not None:
             total["pose_scale"] = pose_scale
         return total

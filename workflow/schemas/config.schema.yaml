@@ -73,6 +73,7 @@ $defs:
           photometric: {type: number, minimum: 0}
           smoothness: {type: number, minimum: 0}
           geometry: {type: number, minimum: 0}
+          arc: {type: number, minimum: 0, description: "the arc prior (this project's): each translation on the chord its rotation implies; 0 = off"}
       densify:
         type: object
         additionalProperties: false
@@ -109,6 +110,7 @@ $defs:
           photometric: {type: number, minimum: 0}
           smoothness: {type: number, minimum: 0}
           geometry: {type: number, minimum: 0}
+          arc: {type: number, minimum: 0, description: "the arc prior in the update step (training.defaults.weights.arc)"}
       loss: {$ref: "#/$defs/loss"}
       depth_batches: {enum: [snippet, frame], description: "DepthNet on the snippet as one batch, or one frame at a time, target first (released)"}
       adapt: {enum: [all, decoders, except_encoders], description: "all parameters; the decoders only (released --part); or all but the encoders"}
