@@ -384,10 +384,15 @@ def test_arc_prior_is_zero_on_arcs_either_way_and_counts_the_share_that_leaves_t
     # the mean square across the line over the mean |t|^2: a long pair weighs more than a short one
     two = torch.tensor([[1.0, 0, 0, 0, 0, 0], [0, 0, 3.0, 0, 0, 0]])
     assert float(L.arc_prior(two)) == pytest.approx(1.0 / 10.0)
-    # the prior moves the translation, never the rotation
-    p = torch.tensor([[0.2, 0.1, 1.0, 0.01, 0.05, -0.02]], requires_grad=True)
+    # the prior turns each translation, never the rotation, nor a length: every pose's gradient
+    # is square to its translation (shrinking them all together would otherwise pay)
+    p = torch.tensor([[0.2, 0.1, 1.0, 0.01, 0.05, -0.02], [1e-4, 0, 1e-4, 0, 0, 0], [0, -2.0, 0.5, 0, 0.1, 0]],
+                     dtype=torch.float64, requires_grad=True)
     L.arc_prior(p).backward()
-    assert torch.all(p.grad[:, 3:] == 0) and float(p.grad[:, :3].abs().sum()) > 0
+    assert torch.all(p.grad[:, 3:] == 0) and torch.all(p.grad[:, :3].abs().sum(1) > 0)
+    assert torch.allclose((p.grad[:, :3] * p[:, :3]).sum(1), torch.zeros(3, dtype=torch.float64), atol=1e-15)
+    # and the weights follow |t|^2: the nearly still pose gets a gradient of the order of its length
+    assert float(p.grad[1, :3].norm()) < 1e-3 * float(p.grad[2, :3].norm())
     assert float(L.arc_prior(torch.zeros(2, 6))) == 0.0  # a still camera: nothing to leave
     with pytest.raises(ValueError, match=r"\(N, 6\)"):
         L.arc_prior(torch.zeros(2, 7))
