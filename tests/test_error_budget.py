@@ -218,3 +218,38 @@ def test_climb_figure_puts_a_prediction_at_the_truths_scale():
     half[:, :3, 3] *= 0.5
     s2, h2 = climb_figure.height_profile(half, s[-1])
     assert np.allclose(s2, s) and np.allclose(h2, h)
+
+
+def test_translation_sign_counts_backward_frames_and_the_loss_tells_the_sign_apart():
+    """benchmarks/translation_sign.py: its masks on motions with known signs, and its errors on a
+    rendered pair with the true depth: the true pose warps best, no translation worse, the
+    reversed translation worst."""
+    import torch
+
+    from orbsfm.models.geometry import mat2pose_vec
+    from orbsfm.synth import layouts, rig
+    from orbsfm.synth.render import render, shade
+
+    spec = importlib.util.spec_from_file_location("translation_sign", REPO / "benchmarks" / "translation_sign.py")
+    ts = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ts)
+    # t -> t+1 maps camera-t points into t+1: forward travel is -z there
+    rel = np.stack([np.linalg.inv(m) for m in (motion(0, [0, 0, 1.0]), motion(2.0, [0, 0, 1.0]),
+                                              motion(3.0, [0, 0, 0.1]), motion(0.5, [0, 0, 0.5]))])
+    vectors = np.array([[0, 0, -1.0, 0, 0, 0], [0, 0, 0.3, 0, 0, 0], [0, 0, 0.1, 0, 0, 0], [0, 0, 0.2, 0, 0, 0]])
+    masks = ts.backward_frames(vectors, rel, turn_deg=1.0)
+    assert masks["moving"].tolist() == [True, True, False, True]  # the 0.1 m frame is too slow to count
+    assert masks["turning"].tolist() == [False, True, False, False]
+    assert masks["backward"].tolist() == [False, True, False, True]
+
+    size = (208, 64)
+    drive = layouts.make_drive(seed=12, frames=2)
+    T = layouts.camera_poses_odometry(drive)
+    K = rig.intrinsics(size)
+    shots = [render(drive.world, K, T[i], *size) for i in range(2)]
+    frames = torch.stack([torch.from_numpy(shade(r, "clone").astype(np.float32) / 255).permute(2, 0, 1) for r in shots])
+    depth = torch.from_numpy(np.where(np.isfinite(shots[0].depth), shots[0].depth, 1000.0).astype(np.float32))
+    true = mat2pose_vec(torch.from_numpy(np.linalg.inv(T[1]) @ T[0])[None]).float()
+    assert float(true[0, 2]) < -0.3  # the drive moves forward
+    e = ts.pair_errors(frames, depth[None, None], true, torch.from_numpy(K).float()[None])[0]
+    assert float(e[0]) < 0.04 and float(e[0]) < 0.3 * float(e[2]) and float(e[2]) < 0.8 * float(e[1])

@@ -181,8 +181,17 @@ def test_the_arc_prior_adds_its_weight_times_the_arc_term_over_every_pose_of_the
     expected = arc_prior(torch.cat(list(poses.values())))
     assert float(out[0.25]["arc"]) == pytest.approx(float(expected), rel=1e-6) and float(expected) > 0
     assert float(out[0.25]["total"] - out[0.0]["total"]) == pytest.approx(0.25 * float(expected), rel=1e-4)
+    late = Trainer(_options(weights={"arc": 0.25}, arc_from=5), train, None, "/nonexistent", device="cpu")
+    with torch.no_grad():
+        before = late.compute_losses(late.process_batch(batch, None))
+        late.iteration = 5
+        after = late.compute_losses(late.process_batch(batch, None))
+    assert "arc" not in before and float(after["arc"]) == pytest.approx(float(expected), rel=1e-6)
+    assert float(before["total"]) == float(out[0.0]["total"])
     with pytest.raises(InvalidValueError, match="arc"):
         _options(weights={"arc": -1.0})
+    with pytest.raises(InvalidValueError, match="arc_from"):
+        _options(arc_from=-1)
 
 
 def test_overfitting_one_snippet_cuts_the_photometric_loss_by_half(tiny_sets, tmp_path):

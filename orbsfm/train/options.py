@@ -103,6 +103,7 @@ class RunOptions(NetworkOptions):
     time, target first (``frame``, released: BatchNorm sees other statistics);
     ``pose_shared_squeeze`` (a network option), one 1x1 squeeze conv for both
     inputs of the attention PoseNet's decoder (released) or one conv each.
+    ``arc_from``: the iteration from which ``weights.arc`` applies (this project's).
     """
 
     antisymmetric_ramp: tuple[int, int] = (0, 0)
@@ -121,6 +122,7 @@ class RunOptions(NetworkOptions):
     flip_cx: str = "w-1-cx"
     depth_batches: str = "snippet"
     weights: LossWeights = field(default_factory=LossWeights)
+    arc_from: int = 0
     densify: DensifyOptions = field(default_factory=DensifyOptions)
     val_every: int = 1000
     best: str = "val"
@@ -152,6 +154,8 @@ class RunOptions(NetworkOptions):
             raise InvalidValueError(f"depth_batches must be one of {DEPTH_BATCHES}, got {self.depth_batches!r}")
         if self.snippet_length != 3:
             raise InvalidValueError("training snippets have 3 frames (target in the middle)")
+        if not isinstance(self.arc_from, int) or self.arc_from < 0:
+            raise InvalidValueError(f"arc_from must be an integer >= 0 iterations, got {self.arc_from!r}")
         if min(self.iterations, self.batch_size, self.val_every, self.checkpoint_every) < 1:
             raise InvalidValueError("iterations, batch_size, val_every and checkpoint_every must be positive")
 

@@ -205,9 +205,9 @@ class Trainer:
 
     def _with_priors(self, total: dict[str, torch.Tensor], poses: dict[str, torch.Tensor],
                      pose_scale: torch.Tensor | None) -> dict[str, torch.Tensor]:
-        """``total`` with the arc prior added (``weights.arc`` > 0: over every pose of the
-        snippet, both orders) and ``pose_scale`` kept for the still pairs' term."""
-        if self.opt.weights.arc > 0:
+        """``total`` with the arc prior added (``weights.arc`` > 0, from iteration ``arc_from``:
+        over every pose of the snippet, both orders) and ``pose_scale`` kept for the still pairs' term."""
+        if self.opt.weights.arc > 0 and self.iteration >= self.opt.arc_from:
             from orbsfm.models.losses import arc_prior
 
             total["arc"] = arc_prior(torch.cat(list(poses.values())))

@@ -74,6 +74,7 @@ $defs:
           smoothness: {type: number, minimum: 0}
           geometry: {type: number, minimum: 0}
           arc: {type: number, minimum: 0, description: "the arc prior (this project's): each translation on the chord its rotation implies; 0 = off"}
+      arc_from: {type: integer, minimum: 0, description: "the training iteration from which weights.arc applies"}
       densify:
         type: object
         additionalProperties: false
