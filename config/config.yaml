@@ -104,7 +104,7 @@ training:
     warmup: 50                    # linear warm-up steps, then constant
     seed: 0
     flip: true
-    weights: {photometric: 1.0, smoothness: 0.01, geometry: 0.1}
+    weights: {photometric: 1.0, smoothness: 0.01, geometry: 0.1, arc: 0.0}  # arc: this project's arc prior, off (README)
     densify: {flag_value: 1.0, rounding: round, collisions: max_response}
     val_every: 100
     val_snippets: 32
