@@ -48,13 +48,13 @@ def backward_frames(vectors: np.ndarray, rel_true: np.ndarray, turn_deg: float =
             "backward": moving & (np.sign(vectors[:, 2]) != np.sign(rel_true[:, 2, 3]))}
 
 
-def pair_errors(frames, depth, vectors, K):
-    """(N, 3) photometric errors of frame t against frame t+1 warped into it: by ``vectors``,
-    by them with the translation reversed, and with no translation.
+def pair_errors(targets, refs, depth, vectors, K):
+    """(N, 3) photometric errors of each target against its reference warped into it: by
+    ``vectors``, by them with the translation reversed, and with no translation.
 
     Args:
-        frames: (N + 1, 3, H, W) in [0, 1]; depth: (N, 1, H, W) of frames 0..N-1;
-        vectors: (N, 6) torch poses t -> t+1; K: (1, 3, 3).
+        targets, refs: (N, 3, H, W) in [0, 1] (frames t and t + 1); depth: (N, 1, H, W) of the
+        targets; vectors: (N, 6) torch poses t -> t+1; K: (1, 3, 3).
     """
     import torch
 
@@ -65,8 +65,8 @@ def pair_errors(frames, depth, vectors, K):
     for factor in (1.0, -1.0, 0.0):
         p = vectors.clone()
         p[:, :3] *= factor
-        warped, valid, _ = inverse_warp(frames[1:], depth, p, K.expand(len(p), 3, 3))
-        err = photometric_error(frames[:-1], warped) * valid
+        warped, valid, _ = inverse_warp(refs, depth, p, K.expand(len(p), 3, 3))
+        err = photometric_error(targets, warped) * valid
         out.append(err.flatten(1).sum(1) / valid.flatten(1).sum(1).clamp(min=1))
     return torch.stack(out, 1)
 
@@ -98,7 +98,8 @@ def score_run(run: Path, stores: list[tuple[str, Path, Path]], turn_deg: float) 
             frames = torch.from_numpy(np.asarray(store.rgb[:])).permute(0, 3, 1, 2).float() / 255
             with torch.no_grad():
                 depth = predict_depths(depth_net, normalize_rgb(frames[back])[None])[0][0]
-                errors = _pairwise(frames, back, depth, vectors, store.K)
+                errors = pair_errors(frames[back], frames[back + 1], depth, torch.from_numpy(vectors[back]).float(),
+                                     torch.from_numpy(np.asarray(store.K)).float()[None]).numpy()
             t["errors"].append(errors)
     rows = []
     for group, t in totals.items():
@@ -112,17 +113,6 @@ def score_run(run: Path, stores: list[tuple[str, Path, Path]], turn_deg: float) 
                         "reversed_better": round(float((errors[:, 1] < errors[:, 0]).mean()), 3)})
         rows.append(row)
     return rows
-
-
-def _pairwise(frames, back, depth, vectors, K) -> np.ndarray:
-    """:func:`pair_errors` of the pairs (t, t + 1) for t in ``back``, as (len(back), 3) numpy."""
-    import torch
-
-    errors = []
-    for i, t in enumerate(back):
-        errors.append(pair_errors(frames[t:t + 2], depth[i:i + 1], torch.from_numpy(vectors[t:t + 1]).float(),
-                                  torch.from_numpy(np.asarray(K)).float()[None]))
-    return torch.cat(errors).numpy()
 
 
 def main() -> None:

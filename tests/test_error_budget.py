@@ -251,5 +251,5 @@ def test_translation_sign_counts_backward_frames_and_the_loss_tells_the_sign_apa
     depth = torch.from_numpy(np.where(np.isfinite(shots[0].depth), shots[0].depth, 1000.0).astype(np.float32))
     true = mat2pose_vec(torch.from_numpy(np.linalg.inv(T[1]) @ T[0])[None]).float()
     assert float(true[0, 2]) < -0.3  # the drive moves forward
-    e = ts.pair_errors(frames, depth[None, None], true, torch.from_numpy(K).float()[None])[0]
+    e = ts.pair_errors(frames[:1], frames[1:], depth[None, None], true, torch.from_numpy(K).float()[None])[0]
     assert float(e[0]) < 0.04 and float(e[0]) < 0.3 * float(e[2]) and float(e[2]) < 0.8 * float(e[1])

@@ -129,11 +129,12 @@ def arc_prior(poses: torch.Tensor) -> torch.Tensor:
     squared part of ``t`` across that line over the mean ``|t|^2``: each pose's ``sin^2`` of its
     angle to the line, weighted by its ``|t|^2`` (the weights without gradient, nor ``r``). So the
     gradient only turns each translation towards its rotation's arc: it never moves the rotation
-    towards the translation, nor any length (with the weights' gradient, or a denominator without
-    one, every translation would shrink together, which on 2 of 5 seeds took the PoseNet to zero
-    motion). Forward and backward along the line cost nothing, so the direction of travel is
-    still learned; the scale too. ``R(r / 2)`` takes half the Euler
-    angles: the half rotation to second order in the frame-to-frame angle.
+    towards the translation, nor any length. (Over a denominator without gradient, every
+    translation pays less by shrinking together, which on 2 of 5 seeds took the PoseNet to zero
+    motion; with the weights' gradient, a translation off its arc pays less by shrinking.) Forward
+    and backward along the line cost nothing, so the direction of travel is still learned; the
+    scale too. ``R(r / 2)`` takes half the Euler angles: the half rotation to second order in the
+    frame-to-frame angle.
 
     Args:
         poses: (N, 6) pose vectors [tx, ty, tz, rx, ry, rz] (:mod:`orbsfm.models.geometry`).
