@@ -11,12 +11,17 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(scope="module")
-def error_budget():
-    spec = importlib.util.spec_from_file_location("error_budget", REPO / "benchmarks" / "error_budget.py")
+def load_benchmark(name: str):
+    """benchmarks/NAME.py as a module (benchmarks/ is no package)."""
+    spec = importlib.util.spec_from_file_location(name, REPO / "benchmarks" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+@pytest.fixture(scope="module")
+def error_budget():
+    return load_benchmark("error_budget")
 
 
 def motion(yaw_deg: float, t: np.ndarray) -> np.ndarray:
@@ -133,9 +138,7 @@ def test_kept_runs_bins_the_distance_by_the_true_ones_size(error_budget):
     """benchmarks/kept_runs.py's distance_by_speed: a route at 0.1, 0.3 and 0.5 m a frame; a
     prediction that adds 0.1 m to every frame is, at the route's scale (0.9 / 1.2 of it), 1.5x
     the slow frames, exactly right on the middle ones and 0.9x the fast ones."""
-    spec = importlib.util.spec_from_file_location("kept_runs", REPO / "benchmarks" / "kept_runs.py")
-    kept_runs = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(kept_runs)
+    kept_runs = load_benchmark("kept_runs")
     speeds = np.repeat([0.1, 0.3, 0.5], 10)
     gt = error_budget.compose([motion(0.0, [0, 0, s]) for s in speeds])
     pred = error_budget.compose([motion(0.0, [0, 0, s + 0.1]) for s in speeds])
@@ -207,9 +210,7 @@ def test_each_rotation_and_the_direction_across_the_view_are_followed_or_not(err
 def test_climb_figure_puts_a_prediction_at_the_truths_scale():
     """benchmarks/climb_figure.py's height_profile: a route 1 m a frame forward and 0.1 m up; a
     prediction at half the size, scaled to the route's length, gains the same height."""
-    spec = importlib.util.spec_from_file_location("climb_figure", REPO / "benchmarks" / "climb_figure.py")
-    climb_figure = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(climb_figure)
+    climb_figure = load_benchmark("climb_figure")
     gt = np.tile(np.eye(4), (11, 1, 1))
     gt[:, 2, 3], gt[:, 1, 3] = np.arange(11), -0.1 * np.arange(11)  # up is -y
     s, h = climb_figure.height_profile(gt)
@@ -230,9 +231,7 @@ def test_translation_sign_counts_backward_frames_and_the_loss_tells_the_sign_apa
     from orbsfm.synth import layouts, rig
     from orbsfm.synth.render import render, shade
 
-    spec = importlib.util.spec_from_file_location("translation_sign", REPO / "benchmarks" / "translation_sign.py")
-    ts = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(ts)
+    ts = load_benchmark("translation_sign")
     # t -> t+1 maps camera-t points into t+1: forward travel is -z there
     rel = np.stack([np.linalg.inv(m) for m in (motion(0, [0, 0, 1.0]), motion(2.0, [0, 0, 1.0]),
                                               motion(3.0, [0, 0, 0.1]), motion(0.5, [0, 0, 0.5]))])
