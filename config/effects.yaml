@@ -1,12 +1,15 @@
 # The synthetic world with what real driving has (orbsfm/synth/effects.py; README, "What the
-# world holds"): every `synthetic.effects` knob on, and the 600 training steps it was tuned
-# with on the validation routes (docs/BENCHMARKS.md, "The world with the effects on").
+# world holds"): every `synthetic.effects` knob on, and the training tuned for it on the validation
+# routes (docs/BENCHMARKS.md, "The world with the effects on"): drives of 100 frames with their stops,
+# `still_share` 0.3 from step 300 and 1200 steps, twice the default's cost a training.
 # Merged over config/config.yaml like any --configfile, with one training seed as `make demo`:
 #   snakemake --cores all demo --configfile config/effects.yaml
 # It writes the default's folders (data/, prepared/, models/, ...): run it in its own clone,
-# or with --directory, to keep the clean world's outputs. Not the default yet: the attention
-# PoseNet does not learn every seed here (2 of 3 miss the guess on one validation route).
+# or with --directory, to keep the clean world's outputs. Not the default: the learning goals are not
+# met on every seed and kernel path here, and a training takes 5-8 minutes on one core, over the 3 of the goal.
 synthetic:
+  kitti_raw:
+    frames: 100                   # 10 s a drive: the approach, the turn and a full stop, as the routes have
   effects:
     exposure: 0.05                # auto-exposure: per-frame log gain, an AR(1) walk of this std (1 s)
     noise: 2.0                    # sensor noise std, 8-bit levels: a stop's frames are no longer equal
@@ -20,7 +23,14 @@ synthetic:
     low_texture: 0.2              # share of walls painted plain
     repetitive: 0.1               # share of walls with one tile repeated exactly
 
+datasets:
+  kitti_raw:
+    min_speed_mps: 0.0            # keep the stops: with sensor noise "no motion" has to be learned from them
+
 training:
   defaults:
-    iterations: 600               # 400 missed the guess for 2 of 3 PoseNets with most of these on (BENCHMARKS)
+    iterations: 1200              # 600: 0.44 +- 0.08 of the guess (baseline, 5 seeds), 0.63 +- 0.19 unvectorised;
+                                  # 1200: 0.33 +- 0.04 and 0.42 +- 0.18 (BENCHMARKS)
+    loss: {still_share: 0.3, still_share_from: 300}  # a sample whose auto-mask keeps < 30 % of its pixels
+                                  # is taken for a still camera and keeps them all (from step 300)
   seeds: [0]

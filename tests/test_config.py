@@ -186,6 +186,9 @@ def test_the_effects_config_turns_every_knob_on_over_the_default(default):
     effects = Effects.from_mapping(merged["synthetic"]["effects"])
     off = [k for k, v in effects.to_dict().items() if v == 0]
     assert off == [], f"config/effects.yaml leaves {off} off"
-    assert merged["training"]["defaults"]["iterations"] == 600 and merged["training"]["seeds"] == [0]
+    assert merged["training"]["defaults"]["iterations"] == 1200 and merged["training"]["seeds"] == [0]
+    assert merged["training"]["defaults"]["loss"] == {"still_share": 0.3, "still_share_from": 300}
+    assert (merged["synthetic"]["kitti_raw"]["frames"], merged["datasets"]["kitti_raw"]["min_speed_mps"]) == (100, 0)
+    assert merged["synthetic"]["kitti_raw"]["drives"] == default["synthetic"]["kitti_raw"]["drives"]
     assert merged["training"]["defaults"]["lr"] == default["training"]["defaults"]["lr"]  # the rest: the default's
     assert "effects" not in default["synthetic"]  # the default world stays clean (README, BENCHMARKS)
