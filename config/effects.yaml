@@ -1,12 +1,12 @@
 # The synthetic world with what real driving has (orbsfm/synth/effects.py; README, "What the
 # world holds"): every `synthetic.effects` knob on, and the training tuned for it on the validation
 # routes (docs/BENCHMARKS.md, "The world with the effects on"): drives of 100 frames with their stops,
-# `still_share` 0.3 from step 300 and 1200 steps, twice the default's cost a training.
+# `still_share` 0.3 from step 300 and 1200 steps, three times the default's 400.
 # Merged over config/config.yaml like any --configfile, with one training seed as `make demo`:
 #   snakemake --cores all demo --configfile config/effects.yaml
 # It writes the default's folders (data/, prepared/, models/, ...): run it in its own clone,
 # or with --directory, to keep the clean world's outputs. Not the default: the learning goals are not
-# met on every seed and kernel path here, and a training takes 5-8 minutes on one core, over the 3 of the goal.
+# met on every seed and kernel path here, and a training took 5-9 minutes beside another (the goal: 3).
 synthetic:
   kitti_raw:
     frames: 100                   # 10 s a drive: the approach, the turn and a full stop, as the routes have
