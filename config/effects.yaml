@@ -6,7 +6,7 @@
 #   snakemake --cores all demo --configfile config/effects.yaml
 # It writes the default's folders (data/, prepared/, models/, ...): run it in its own clone,
 # or with --directory, to keep the clean world's outputs. Not the default: the learning goals are not
-# met on every seed and kernel path here, and a training took 5-9 minutes beside another (the goal: 3).
+# met on every seed and kernel path here, and a training took 6-12 minutes beside another (the goal: 3).
 synthetic:
   kitti_raw:
     frames: 100                   # 10 s a drive: the approach, the turn and a full stop, as the routes have
